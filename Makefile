@@ -1,0 +1,32 @@
+# The commands the README names. Each one creates .venv and installs the kit when needed.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup reproduce test bench lab clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	@# The CPU build of torch where this machine has it (small, no CUDA); else pip's choice.
+	$(BIN)/python -m pip install -q "torch==2.13.0" || echo "torch 2.13.0 not available here: pip will pick a torch>=2.2"
+	$(BIN)/python -m pip install -q -e ".[test,bench]"
+	touch $(STAMP)
+
+setup: $(STAMP)            ## create .venv and install the kit with its test and bench extras
+
+reproduce: $(STAMP)        ## the paper reproduction: train both rewards on Map-1, test on Map-2
+	$(BIN)/explore-kit reproduce --out runs/reproduce
+
+test: $(STAMP)             ## unit tests and the notebooks in quick mode
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)            ## speed benchmark, printed and written to runs/bench.json
+	$(BIN)/explore-kit bench --json runs/bench.json
+
+lab: $(STAMP)              ## JupyterLab on the notebooks
+	$(BIN)/jupyter lab notebooks/
+
+clean:
+	rm -rf $(VENV) runs

@@ -1,0 +1,127 @@
+"""The benchmark: speeds measured in one run, as ratios that a noisy machine cannot fake.
+
+`explore-kit bench` prints a table and can write JSON. Every ratio compares two figures
+measured in the same process one after the other, so a slow or busy machine moves both.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from .config import EnvConfig
+from .env import ExploreEnv
+from .maps import load_map
+from .sim import World
+
+
+def _rate(n: int, seconds: float) -> float:
+    return n / seconds if seconds > 0 else float("inf")
+
+
+def env_steps_per_s(n_steps: int = 5000, map_name: str = "map1", seed: int = 0) -> float:
+    """Env steps per second [1/s] with uniformly random actions, resets included."""
+    env = ExploreEnv(map_name)
+    rng = np.random.default_rng(seed)
+    actions = rng.integers(3, size=n_steps)
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(int(action))
+        if terminated or truncated:
+            env.reset()
+    seconds = time.perf_counter() - start
+    env.close()
+    return _rate(n_steps, seconds)
+
+
+def engine_ceiling_steps_per_s(n_steps: int = 5000, map_name: str = "map1") -> float:
+    """The bare pybullet calls of one env step per second [1/s]: one stepSimulation
+    (all substeps) and one 200-beam rayTestBatch, in the same world, nothing else."""
+    world = World(load_map(map_name), EnvConfig())
+    world.reset_robot(*world.map.start)
+    world.step(0)  # set the wheel motors once; the loop below only steps and casts
+    world.scan()   # fills the ray arrays at the robot's pose
+    cid, ray_from, ray_to = world.client, world._ray_from, world._ray_to
+    start = time.perf_counter()
+    for _ in range(n_steps):
+        p.stepSimulation(physicsClientId=cid)
+        p.rayTestBatch(ray_from, ray_to, numThreads=1, physicsClientId=cid)
+    seconds = time.perf_counter() - start
+    world.close()
+    return _rate(n_steps, seconds)
+
+
+def map_build_s(map_name: str = "real/tb3_sandbox") -> float:
+    """Seconds [s] to load a map and build its pybullet world (walls, robot)."""
+    start = time.perf_counter()
+    world = World(load_map(map_name), EnvConfig())
+    seconds = time.perf_counter() - start
+    world.close()
+    return seconds
+
+
+def largest_real_map() -> str:
+    """Name of the built-in real map with the most cells."""
+    from .maps import builtin_map_names
+
+    real = [n for n in builtin_map_names() if n.startswith("real/")]
+    return max(real, key=lambda n: load_map(n).occupied.size)
+
+
+def run(quick: bool = False) -> dict:
+    """Measure everything; `quick` uses fewer steps (for tests of the command itself)."""
+    n = 500 if quick else 5000
+    results = {}
+    results["env_steps_per_s"] = env_steps_per_s(n)
+    results["engine_ceiling_steps_per_s"] = engine_ceiling_steps_per_s(n)
+    results["env_vs_ceiling"] = results["env_steps_per_s"] / results["engine_ceiling_steps_per_s"]
+    big = largest_real_map()
+    results["map_build_s"] = map_build_s(big)
+    results["map_build_map"] = big
+    return results
+
+
+TARGETS = {
+    "env_steps_per_s": (">=", 1200),
+    "env_vs_ceiling": (">=", 0.7),
+    "map_build_s": ("<", 2.0),
+}
+
+
+def format_table(results: dict) -> str:
+    """The results as an aligned text table with each target and whether it is met."""
+    lines = [f"{'measure':34s} {'value':>12s}  target"]
+    for key, value in results.items():
+        if isinstance(value, float):
+            shown = f"{value:12.3f}" if abs(value) < 100 else f"{value:12.0f}"
+        else:
+            shown = f"{value!s:>12s}"
+        target = ""
+        if key in TARGETS:
+            op, bound = TARGETS[key]
+            ok = value >= bound if op == ">=" else value < bound
+            target = f"{op} {bound}  {'ok' if ok else 'MISSED'}"
+        lines.append(f"{key:34s} {shown}  {target}")
+    return "\n".join(lines)
+
+
+def main(json_path: str | None = None, quick: bool = False) -> dict:
+    """Run the benchmark in one thread, print the table, write JSON if asked."""
+    import torch
+
+    torch.set_num_threads(1)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    results = run(quick=quick)
+    print(format_table(results))
+    if json_path:
+        path = Path(json_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(results, indent=2) + "\n")
+        print(f"wrote {path}")
+    return results

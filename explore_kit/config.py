@@ -1,0 +1,130 @@
+"""Every number of the kit in one place: frozen dataclasses with units.
+
+`paper()` is Table I of the paper; `quick()` is a small version for tests and notebooks.
+Fields the paper does not give are marked "(not in the paper)" and discussed in the README,
+section "Choices and departures from the paper".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The simulated robot, its LiDAR and the episode rules (Sec. III-A to III-D)."""
+
+    n_beams: int = 200
+    """LiDAR beams per scan; the state S_t is their ranges (Sec. III-B)."""
+    fov_rad: float = math.pi
+    """LiDAR field of view [rad], centred on the heading (not in the paper: a 180 deg SICK LMS
+    as on a Pioneer P3-DX)."""
+    max_range_m: float = 5.0
+    """LiDAR maximum range [m]; a beam that hits nothing reads this (not in the paper)."""
+    lidar_height_m: float = 0.30
+    """Height of the LiDAR above the floor [m]: above the robot's body, so beams never hit it."""
+    wheel_speed_rad_s: float = 5.0
+    """The one non-zero wheel speed of Sec. III-C [rad/s]; with the 0.0975 m wheel this is
+    0.49 m/s forward (not in the paper)."""
+    control_period_s: float = 0.1
+    """Time one action is held: one env step [s] (not in the paper)."""
+    physics_hz: int = 60
+    """Physics steps per second [Hz]; control_period_s * physics_hz substeps per env step."""
+    max_steps: int = 400
+    """Episode length limit [steps] (Table I: maximum steps per episode)."""
+    collision_reward: float = -100.0
+    """Extrinsic reward on collision (Eq. 8); every other step gives 0."""
+    wall_height_m: float = 0.5
+    """Height of the walls built from the occupancy grid [m]."""
+    robot_urdf: str = "diffbot.urdf"
+    """Robot model in explore_kit/assets/: a 0.45 x 0.38 m body, two 0.0975 m wheels 0.33 m
+    apart and a rear caster, the size of a Pioneer P3-DX (not in the paper)."""
+    start_clearance_m: float = 0.45
+    """Free distance kept around a random start pose [m] (used when a map gives no start)."""
+    random_start: bool = False
+    """Start each episode at a random free pose instead of the map's `start`."""
+
+    @property
+    def substeps(self) -> int:
+        """Physics substeps per env step."""
+        return max(1, round(self.control_period_s * self.physics_hz))
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Double DQN (Sec. II-E, III-F, Table I)."""
+
+    hidden_sizes: tuple[int, ...] = (64, 64)
+    """Hidden layer widths of the Q-network 200-64-64-3 (Sec. III-F)."""
+    gamma: float = 0.99
+    """Discount factor gamma of Eq. 1 (Table I)."""
+    learning_rate: float = 0.002
+    """Adam learning rate alpha (Table I)."""
+    buffer_size: int = 20_000
+    """Experience replay memory capacity [transitions] (Table I)."""
+    batch_size: int = 64
+    """Transitions per gradient step (Table I)."""
+    target_sync_episodes: int = 7
+    """Copy the online weights into the target network every this many episodes (Table I)."""
+    loss: str = "huber"
+    """TD loss: "huber" (smooth L1, as DQN's error clipping) or "mse" (not in the paper)."""
+    epsilon_start: float = 1.0
+    """Exploration rate of the first episode (not in the paper)."""
+    epsilon_end: float = 0.05
+    """Exploration rate after the decay (not in the paper)."""
+    epsilon_decay_episodes: int = 300
+    """Episodes over which epsilon falls linearly from start to end (not in the paper)."""
+
+
+@dataclass(frozen=True)
+class CuriosityConfig:
+    """The forward model of the Intrinsic Curiosity Module (Sec. III-E, Fig. 4, Eq. 9)."""
+
+    hidden_sizes: tuple[int, ...] = (64, 64)
+    """Hidden layer widths of the forward model 201-64-64-200 (Sec. III-F)."""
+    learning_rate: float = 0.002
+    """Adam learning rate of the forward model (Sec. IV-A)."""
+    scale: float = 100.0
+    """Weight of the intrinsic reward in the total reward: r = r_ext + scale * r_int
+    (not in the paper; chosen by a sweep on Map-1, see README)."""
+    error: str = "mse"
+    """Eq. 9's error: "mse" (mean squared error, as Pathak et al.) or "signed" (Eq. 9 as
+    printed: the mean of signed differences, which cancel)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """The training protocol (Sec. IV-A) and everything it holds."""
+
+    episodes: int = 1000
+    """Training episodes on Map-1 (Table I)."""
+    eval_episodes: int = 10
+    """Test episodes of each best policy on Map-2 (not in the paper)."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    curiosity: CuriosityConfig = field(default_factory=CuriosityConfig)
+
+    def to_dict(self) -> dict:
+        """All fields as plain Python values (for manifests and recording properties)."""
+        return asdict(self)
+
+
+def paper() -> TrainConfig:
+    """Table I of the paper: 1,000 episodes of at most 400 steps."""
+    return TrainConfig()
+
+
+def quick() -> TrainConfig:
+    """A few minutes' worth of the same protocol, for tests and notebooks in quick mode."""
+    return TrainConfig(
+        episodes=30,
+        eval_episodes=3,
+        env=EnvConfig(max_steps=150),
+        agent=AgentConfig(epsilon_decay_episodes=20),
+    )
+
+
+def with_changes(config, **changes):
+    """A copy of a frozen config with some fields changed (dataclasses.replace)."""
+    return replace(config, **changes)

@@ -1,0 +1,79 @@
+"""Explored area: which free cells of the map the LiDAR has seen during an episode.
+
+A cell counts as seen when a beam passes through it on its way from the sensor to its hit
+(or to its maximum range). The paper uses episode steps as a stand-in for explored area; the
+kit measures the area itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .maps import OccupancyMap
+
+
+class CoverageGrid:
+    """The seen free cells of one map, updated from one scan at a time.
+
+    `angles_rad` are the beam directions relative to the heading, `max_range_m` the LiDAR
+    range. Each beam is sampled every half cell, so no cell on its path is skipped.
+    """
+
+    def __init__(self, occ_map: OccupancyMap, angles_rad: np.ndarray, max_range_m: float):
+        self.map = occ_map
+        rows, cols = occ_map.shape
+        self.free = ~occ_map.occupied
+        self.n_free = int(self.free.sum())
+        self.max_range_m = float(max_range_m)
+        self._cos = np.cos(angles_rad)
+        self._sin = np.sin(angles_rad)
+        # Sample distances along a beam, in cells: every half cell up to the maximum range.
+        half_cell = 0.5
+        range_cells = max_range_m / occ_map.resolution_m
+        self._samples = np.arange(half_cell / 2, range_cells, half_cell, dtype=np.float32)
+        self._seen_flat = np.zeros(rows * cols, dtype=bool)
+        self._free_flat = self.free.ravel()
+        self.n_seen = 0
+        """Free cells seen so far."""
+
+    def reset(self) -> None:
+        """Forget everything seen (a new episode)."""
+        self._seen_flat[:] = False
+        self.n_seen = 0
+
+    def update(self, pose: tuple[float, float, float], ranges: np.ndarray) -> float:
+        """Mark the cells the scan `ranges` (fractions of max range) saw from `pose`.
+
+        Returns the explored fraction of the map's free cells, in [0, 1].
+        """
+        x, y, heading = pose
+        rows, cols = self.map.shape
+        res = self.map.resolution_m
+        # Beam directions in the world frame: rotate the fixed beam fan by the heading.
+        c, s = np.cos(heading), np.sin(heading)
+        dir_x = (self._cos * c - self._sin * s).astype(np.float32)[:, None]
+        dir_y = (self._sin * c + self._cos * s).astype(np.float32)[:, None]
+        # Samples past a beam's hit are pulled back onto the hit point.
+        reach = np.minimum(self._samples[None, :], ranges[:, None] * (self.max_range_m / res))
+        col = ((x - self.map.origin_m[0]) / res + dir_x * reach).astype(np.int32)
+        row_up = ((y - self.map.origin_m[1]) / res + dir_y * reach).astype(np.int32)
+        index = (rows - 1 - row_up) * cols + col
+        np.clip(index, 0, rows * cols - 1, out=index)  # the border of a map is wall anyway
+        self._seen_flat[index.ravel()] = True
+        self.n_seen = int(np.count_nonzero(self._seen_flat & self._free_flat))
+        return self.fraction
+
+    @property
+    def fraction(self) -> float:
+        """Explored fraction of the map's free cells, in [0, 1]."""
+        return self.n_seen / self.n_free
+
+    @property
+    def area_m2(self) -> float:
+        """Explored free area [m²]."""
+        return self.n_seen * self.map.resolution_m**2
+
+    @property
+    def explored(self) -> np.ndarray:
+        """bool (rows, cols): free cells seen so far."""
+        return (self._seen_flat & self._free_flat).reshape(self.map.shape)

@@ -1,0 +1,138 @@
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import explore_kit
+from explore_kit.config import EnvConfig
+from explore_kit.env import ExploreEnv
+from conftest import square_room
+
+
+@pytest.mark.parametrize("map_name", ["map1", "map2"])
+def test_gymnasium_check_env(map_name):
+    env = ExploreEnv(map_name)
+    check_env(env, skip_render_check=True)
+    env.close()
+
+
+def test_registered_with_gymnasium():
+    env = gym.make("ExploreKit-v0", map="map2")
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (200,) and obs.dtype == np.float32
+    assert set(info) == {"pose", "collided", "coverage", "coverage_m2", "step"}
+    env.close()
+
+
+def test_driving_into_a_wall_gives_minus_100_and_terminates():
+    env = ExploreEnv(square_room(start=(2.25, 2.25, 0.0)))
+    env.reset(seed=0)
+    rewards = []
+    for _ in range(100):
+        obs, reward, terminated, truncated, info = env.step(0)
+        rewards.append(reward)
+        if terminated:
+            break
+    assert terminated and not truncated and info["collided"]
+    assert rewards[-1] == -100.0 and set(rewards[:-1]) == {0.0}
+    env.close()
+
+
+def test_truncated_at_max_steps():
+    env = ExploreEnv(square_room(start=(2.25, 2.25, 0.0)), EnvConfig(max_steps=30))
+    env.reset(seed=0)
+    for step in range(30):
+        _, reward, terminated, truncated, info = env.step(1)  # spinning never collides here
+    assert truncated and not terminated and info["step"] == 30 and reward == 0.0
+    env.close()
+
+
+def test_coverage_never_decreases_and_passes_90_percent_after_a_full_spin():
+    env = ExploreEnv(square_room(start=(2.25, 2.25, 0.0)))
+    _, info = env.reset(seed=0)
+    history = [info["coverage"]]
+    heading_turned = 0.0
+    previous = info["pose"][2]
+    while heading_turned < 2 * math.pi:
+        _, _, terminated, _, info = env.step(1)
+        assert not terminated
+        heading_turned += (info["pose"][2] - previous + math.pi) % (2 * math.pi) - math.pi
+        previous = info["pose"][2]
+        history.append(info["coverage"])
+    assert all(b >= a for a, b in zip(history, history[1:]))
+    assert history[-1] > 0.9
+    assert info["coverage_m2"] == pytest.approx(info["coverage"] * env.map.free_area_m2)
+    env.close()
+
+
+def test_same_seed_gives_same_trajectory():
+    def trajectory(seed):
+        env = ExploreEnv("map1", EnvConfig(random_start=True))
+        env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        poses = []
+        for _ in range(60):
+            _, _, terminated, truncated, info = env.step(int(rng.integers(3)))
+            poses.append(info["pose"])
+            if terminated or truncated:
+                env.reset()
+        env.close()
+        return np.array(poses)
+
+    assert np.array_equal(trajectory(3), trajectory(3))
+    assert not np.array_equal(trajectory(3), trajectory(4))
+
+
+def test_start_pose_from_the_map_and_from_options():
+    env = ExploreEnv("map1")
+    _, info = env.reset(seed=0)
+    assert np.allclose(info["pose"], env.map.start, atol=1e-3)
+    _, info = env.reset(options={"pose": (3.0, 4.0, 0.0)})
+    assert np.allclose(info["pose"], (3.0, 4.0, 0.0), atol=1e-3)
+    env.close()
+
+
+@pytest.mark.parametrize("bad", [3, -1, 1.5, "left", None, True])
+def test_bad_action_is_a_clear_error(bad):
+    env = ExploreEnv("map1")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="Action must be"):
+        env.step(bad)
+    env.close()
+
+
+def test_numpy_integer_actions_are_accepted():
+    env = ExploreEnv("map1")
+    env.reset(seed=0)
+    env.step(np.int64(2))
+    env.step(np.array(1))
+    env.close()
+
+
+def test_rgb_array_render_and_bad_render_mode():
+    env = ExploreEnv("map1", render_mode="rgb_array")
+    env.reset(seed=0)
+    image = env.render()
+    assert image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3
+    assert (image == (30, 160, 60)).all(axis=2).any()  # the robot is drawn
+    env.close()
+    with pytest.raises(ValueError, match="render_mode"):
+        ExploreEnv("map1", render_mode="movie")
+
+
+def test_scan_points_lie_on_walls():
+    env = ExploreEnv("map2")
+    env.reset(seed=0)
+    points = env.scan_points()
+    m = env.map
+    rows, cols = m.world_to_cell(points[:, 0] + 0.01 * np.sign(points[:, 0] - env.pose[0]),
+                                 points[:, 1] + 0.01 * np.sign(points[:, 1] - env.pose[1]))
+    assert len(points) > 0 and m.occupied[rows, cols].mean() > 0.9
+    env.close()
+
+
+def test_package_exports():
+    assert explore_kit.ExploreEnv is ExploreEnv
+    assert explore_kit.load_map("map1").name == "Map-1"

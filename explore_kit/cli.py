@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 
 
 def _cmd_bench(args) -> int:
@@ -34,6 +35,115 @@ def _cmd_demo(args) -> int:
     return 0
 
 
+def _config(quick: bool, episodes: int | None = None):
+    from .config import paper, quick as quick_preset
+
+    config = quick_preset() if quick else paper()
+    return config if episodes is None else replace(config, episodes=episodes)
+
+
+def _check_recording_path(path):
+    """Refuse a recording path that cannot be written, before any training starts."""
+    if path is None:
+        return None
+    from .recording import check_recording_path
+
+    return check_recording_path(path)
+
+
+def _recorder(path, **properties):
+    from . import __version__
+    from .recording import Recorder
+
+    return Recorder(path, properties={"kit_version": __version__, **properties})
+
+
+def _cmd_train(args) -> int:
+    import torch
+
+    from .train import train
+
+    torch.set_num_threads(1)
+    config = _config(args.quick, args.episodes)
+    rrd = _check_recording_path(args.rrd)
+    recorder = _recorder(rrd, map=args.map, reward=args.reward, seed=args.seed,
+                         config=config.to_dict()) if rrd else None
+    try:
+        rows = train(config, map=args.map, reward=args.reward, seed=args.seed, out_dir=args.out,
+                     recorder=recorder, record_every=args.record_every, overwrite=args.overwrite,
+                     resume=args.resume)
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        if recorder is not None:
+            recorder.close()
+    best = max(rows, key=lambda r: r["steps"]) if rows else None
+    if best:
+        print(f"done: {len(rows)} episodes; longest episode {best['steps']} steps "
+              f"(episode {best['episode']}); policies in {args.out}")
+    return 0
+
+
+def _cmd_evaluate(args) -> int:
+    import torch
+
+    from .train import evaluate
+
+    torch.set_num_threads(1)
+    config = _config(args.quick)
+    rrd = _check_recording_path(args.rrd)
+    recorder = _recorder(rrd, map=args.map, policy=str(args.policy), seed=args.seed,
+                         config=config.to_dict()) if rrd else None
+    try:
+        rows = evaluate(args.policy, map=args.map, episodes=args.episodes, seed=args.seed,
+                        config=config, recorder=recorder, out_dir=args.out, progress=True)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    for row in rows:
+        end = "collided" if row["collided"] else "time limit"
+        print(f"episode {row['episode']}: {row['steps']:3d} steps ({end}), explored {row['coverage_m2']:.1f} m²")
+    steps = [r["steps"] for r in rows]
+    print(f"steps: max {max(steps)}, min {min(steps)}, mean {sum(steps) / len(steps):.1f}")
+    if rrd:
+        print(f"recording: {rrd}  (open it with: rerun {rrd})")
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from .reproduce import reproduce, summary_table
+
+    config = _config(args.quick, args.episodes)
+    rrd = _check_recording_path(args.rrd) if args.rrd else None
+    factory = None
+    if not args.no_rrd:
+        from pathlib import Path
+
+        def factory(path, _rrd=rrd):
+            return _recorder(_rrd or path, map="map2", reward="both", seed=args.seeds[0],
+                             config=config.to_dict(), blueprint="side_by_side")
+    summary = reproduce(args.out, seeds=args.seeds, config=config, jobs=args.jobs,
+                        overwrite=args.overwrite, resume=args.resume, recorder_factory=factory)
+    print()
+    print(summary_table(summary))
+    wall = summary["wall_s"]
+    print(f"\nwall time: {wall['total']:.0f} s ({wall['jobs']} processes); results in {args.out}")
+    if factory is not None:
+        path = rrd or f"{args.out}/test_map2.rrd"
+        print(f"Map-2 test, both policies side by side: rerun {path}")
+    return 0
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seeds like 0,1,2, got {text!r}") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError("give at least one seed")
+    return seeds
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="explore-kit", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -42,6 +152,42 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", metavar="PATH", help="also write the results as JSON here")
     bench.add_argument("--quick", action="store_true", help="fewer steps (a smoke test)")
     bench.set_defaults(func=_cmd_bench)
+
+    train = sub.add_parser("train", help="train Double DQN on a map (Sec. IV-A)")
+    train.add_argument("--reward", choices=("extrinsic", "curiosity"), default="extrinsic")
+    train.add_argument("--map", default="map1", help="built-in map name or YAML path")
+    train.add_argument("--episodes", type=_positive_int, help="default: the preset's (1000)")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--out", required=True, help="run folder: log.csv, best.pt, last.pt")
+    train.add_argument("--quick", action="store_true", help="the quick preset (tests, labs)")
+    train.add_argument("--overwrite", action="store_true", help="replace a run in --out")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out")
+    train.add_argument("--rrd", metavar="PATH", help="write a Rerun recording here")
+    train.add_argument("--record-every", type=int, default=50, metavar="N",
+                       help="per-step data every N episodes in the recording (curves always)")
+    train.set_defaults(func=_cmd_train)
+
+    evaluate = sub.add_parser("evaluate", help="run a saved policy greedily on a map")
+    evaluate.add_argument("--policy", required=True, help="best.pt or last.pt of a run")
+    evaluate.add_argument("--map", default="map2")
+    evaluate.add_argument("--episodes", type=_positive_int, default=10)
+    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--out", help="folder for test.csv")
+    evaluate.add_argument("--quick", action="store_true", help="the quick preset's episode length")
+    evaluate.add_argument("--rrd", metavar="PATH", help="write a Rerun recording here")
+    evaluate.set_defaults(func=_cmd_evaluate)
+
+    rep = sub.add_parser("reproduce", help="the paper: both rewards on Map-1, tests on Map-2")
+    rep.add_argument("--quick", action="store_true", help="the quick preset (minutes)")
+    rep.add_argument("--seeds", type=_seeds, default=[0, 1, 2], help="e.g. 0,1,2")
+    rep.add_argument("--episodes", type=_positive_int, help="default: the preset's")
+    rep.add_argument("--out", default="runs/reproduce")
+    rep.add_argument("--jobs", type=_positive_int, help="parallel processes (default: one per core)")
+    rep.add_argument("--overwrite", action="store_true")
+    rep.add_argument("--resume", action="store_true")
+    rep.add_argument("--rrd", metavar="PATH", help="where to write the Map-2 test recording")
+    rep.add_argument("--no-rrd", action="store_true", help="write no recording")
+    rep.set_defaults(func=_cmd_reproduce)
 
     demo = sub.add_parser("demo", help="random driving on a map, printing the explored area")
     demo.add_argument("--map", default="map1", help="built-in map name or YAML path")

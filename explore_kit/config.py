@@ -101,6 +101,10 @@ class TrainConfig:
     """Training episodes on Map-1 (Table I)."""
     eval_episodes: int = 10
     """Test episodes of each best policy on Map-2 (not in the paper)."""
+    random_start: bool = True
+    """Start every training and test episode at a random free pose drawn from the run's seed,
+    not at the map's `start` (not in the paper: with one start, deterministic physics and a
+    greedy policy, every test episode would be the same episode)."""
     env: EnvConfig = field(default_factory=EnvConfig)
     agent: AgentConfig = field(default_factory=AgentConfig)
     curiosity: CuriosityConfig = field(default_factory=CuriosityConfig)

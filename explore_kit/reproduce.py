@@ -1,0 +1,166 @@
+"""The paper's whole experiment: both rewards on Map-1 for each seed, each best policy on Map-2.
+
+`reproduce(out_dir, seeds, config)` trains the runs in parallel processes (one per core),
+tests every best policy on Map-2, and writes `summary.json` and `summary.md`: training max
+steps and test max/min/mean steps and explored area, mean and spread over seeds, beside the
+numbers the paper reports.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .config import TrainConfig, paper
+from .train import BEST_FILE, REWARDS, evaluate, prepare_out_dir, random_policy_baseline, read_log, train
+
+# Sec. IV-B: the longest training episode and the longest and shortest test episode.
+PAPER_NUMBERS = {
+    "curiosity": {"train_max_steps": 92, "test_max_steps": 356, "test_min_steps": 205},
+    "extrinsic": {"train_max_steps": 79, "test_max_steps": 283, "test_min_steps": 77},
+}
+
+
+def run_dir(out_dir, reward: str, seed: int) -> Path:
+    """Folder of one training run inside a reproduction."""
+    return Path(out_dir) / f"{reward}_seed{seed}"
+
+
+def _train_one(args) -> str:
+    """One training run in its own process, single-threaded torch (picklable for a Pool)."""
+    import torch
+
+    torch.set_num_threads(1)
+    config, reward, seed, out, position, progress, overwrite, resume = args
+    resume = resume and (Path(out) / "checkpoint.pt").exists() and not _finished(out, config)
+    if resume or overwrite or not (Path(out) / "log.csv").exists():
+        train(config, map="map1", reward=reward, seed=seed, out_dir=out, progress=progress,
+              position=position, overwrite=overwrite, resume=resume)
+    return str(out)
+
+
+def _finished(out, config: TrainConfig) -> bool:
+    log = Path(out) / "log.csv"
+    return log.exists() and len(read_log(log)) >= config.episodes
+
+
+def default_jobs() -> int:
+    """Parallel processes: one per core."""
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+
+def reproduce(out_dir="runs/reproduce", seeds=(0, 1, 2), config: TrainConfig | None = None,
+              jobs: int | None = None, progress: bool = True, overwrite: bool = False,
+              resume: bool = False, recorder_factory=None) -> dict:
+    """Train both rewards for every seed on Map-1, test the best policies on Map-2.
+
+    Returns the summary (also written to out_dir/summary.json and summary.md).
+    `recorder_factory(path) -> Recorder`, if given, records the Map-2 test of the first
+    seed's two policies side by side in out_dir/test_map2.rrd.
+    """
+    config = config if config is not None else paper()
+    out = Path(out_dir)
+    if (out / "summary.json").exists() and not (overwrite or resume):
+        raise ValueError(f"Output folder '{out}' already holds a reproduction: pass --overwrite "
+                         f"to replace it or --resume to finish it.")
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    tasks = [(config, reward, seed, run_dir(out, reward, seed), i, progress, overwrite, resume)
+             for i, (seed, reward) in enumerate((s, r) for s in seeds for r in REWARDS)]
+    jobs = jobs or default_jobs()
+    if jobs == 1:
+        for task in tasks:
+            _train_one(task)
+    else:
+        with mp.get_context("spawn").Pool(min(jobs, len(tasks))) as pool:
+            pool.map(_train_one, tasks, chunksize=1)
+    train_s = time.perf_counter() - start
+
+    for seed in seeds:
+        for reward in REWARDS:
+            folder = run_dir(out, reward, seed)
+            evaluate(folder / BEST_FILE, map="map2", episodes=config.eval_episodes, seed=seed,
+                     config=config, out_dir=folder)
+    if recorder_factory is not None:
+        record_side_by_side(out, seeds[0], config, recorder_factory)
+    summary = summarize(out, seeds, config)
+    summary["wall_s"] = {"train": train_s, "total": time.perf_counter() - start, "jobs": jobs}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "summary.md").write_text(summary_table(summary) + "\n")
+    return summary
+
+
+def record_side_by_side(out: Path, seed: int, config: TrainConfig, recorder_factory) -> Path:
+    """The first recording users open: both best policies on Map-2, entity roots
+    `curiosity/` and `extrinsic/`, with the side-by-side blueprint."""
+    path = out / "test_map2.rrd"
+    recorder = recorder_factory(path)
+    for reward in REWARDS:
+        evaluate(run_dir(out, reward, seed) / BEST_FILE, map="map2", episodes=config.eval_episodes,
+                 seed=seed, config=config, recorder=recorder, root=reward)
+    recorder.close()
+    return path
+
+
+def _stats(values) -> dict:
+    values = np.asarray(values, dtype=float)
+    return {"mean": float(values.mean()), "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
+            "per_seed": [float(v) for v in values]}
+
+
+def summarize(out: Path, seeds, config: TrainConfig) -> dict:
+    """Per reward, mean and spread over seeds of the numbers the paper reports, plus ours."""
+    summary = {"seeds": list(seeds), "episodes": config.episodes, "eval_episodes": config.eval_episodes}
+    for reward in REWARDS:
+        train_rows = [read_log(run_dir(out, reward, s) / "log.csv") for s in seeds]
+        test_rows = [read_log(run_dir(out, reward, s) / "test.csv") for s in seeds]
+        last = min(100, config.episodes)
+        summary[reward] = {
+            "train_max_steps": _stats([max(r["steps"] for r in rows) for rows in train_rows]),
+            "train_last100_mean_steps": _stats([np.mean([r["steps"] for r in rows[-last:]]) for rows in train_rows]),
+            "test_max_steps": _stats([max(r["steps"] for r in rows) for rows in test_rows]),
+            "test_min_steps": _stats([min(r["steps"] for r in rows) for rows in test_rows]),
+            "test_mean_steps": _stats([np.mean([r["steps"] for r in rows]) for rows in test_rows]),
+            "test_mean_coverage_m2": _stats([np.mean([r["coverage_m2"] for r in rows]) for rows in test_rows]),
+            "paper": PAPER_NUMBERS[reward],
+        }
+    for name in ("map1", "map2"):
+        rows = random_policy_baseline(name, episodes=100, seed=0, config=config)
+        summary[f"random_{name}"] = {
+            "mean_steps": float(np.mean([r["steps"] for r in rows])),
+            "mean_coverage_m2": float(np.mean([r["coverage_m2"] for r in rows])),
+        }
+    return summary
+
+
+def summary_table(summary: dict) -> str:
+    """The paper-vs-ours table in Markdown (mean ± std over seeds)."""
+    def cell(stat):
+        return f"{stat['mean']:.1f} ± {stat['std']:.1f}"
+
+    n = len(summary["seeds"])
+    lines = [
+        f"| measure | curiosity (ours, {n} seeds) | curiosity (paper) | extrinsic (ours) | extrinsic (paper) |",
+        "|---|---|---|---|---|",
+    ]
+    rows = [
+        ("training: max episode steps (Map-1)", "train_max_steps"),
+        ("training: mean steps of last 100 episodes", "train_last100_mean_steps"),
+        ("test: max episode steps (Map-2)", "test_max_steps"),
+        ("test: min episode steps (Map-2)", "test_min_steps"),
+        ("test: mean episode steps (Map-2)", "test_mean_steps"),
+        ("test: mean explored area (Map-2) [m²]", "test_mean_coverage_m2"),
+    ]
+    for label, key in rows:
+        cur, ext = summary["curiosity"], summary["extrinsic"]
+        lines.append(f"| {label} | {cell(cur[key])} | {cur['paper'].get(key, '–')} | "
+                     f"{cell(ext[key])} | {ext['paper'].get(key, '–')} |")
+    r1, r2 = summary["random_map1"], summary["random_map2"]
+    lines.append(f"| random policy: mean steps, Map-1 / Map-2 | {r1['mean_steps']:.1f} / "
+                 f"{r2['mean_steps']:.1f} | – | (same) | – |")
+    return "\n".join(lines)

@@ -1,0 +1,130 @@
+import math
+from dataclasses import replace
+
+import pytest
+import torch
+
+from explore_kit.config import EnvConfig, quick
+from explore_kit.train import (LOG_COLUMNS, epsilon_at, evaluate, random_policy_baseline, read_log,
+                               train)
+
+
+def tiny(episodes=4):
+    """A few short episodes: enough for the buffer to fill a batch and updates to run."""
+    config = quick()
+    return replace(config, episodes=episodes, eval_episodes=2, env=EnvConfig(max_steps=40))
+
+
+def strip_wall_time(path):
+    """The CSV without its last column (wall_s), which is the only one allowed to differ."""
+    return [line.rsplit(",", 1)[0] for line in path.read_text().splitlines()]
+
+
+@pytest.mark.parametrize("reward", ["extrinsic", "curiosity"])
+def test_quick_training_writes_the_log_and_both_policies(tmp_path, reward):
+    rows = train(tiny(), reward=reward, seed=0, out_dir=tmp_path, progress=False)
+    assert len(rows) == 4
+    for name in ("log.csv", "best.pt", "last.pt", "config.json"):
+        assert (tmp_path / name).exists()
+    header = (tmp_path / "log.csv").read_text().splitlines()[0]
+    assert header == ",".join(LOG_COLUMNS)
+    logged = read_log(tmp_path / "log.csv")
+    assert [r["steps"] for r in logged] == [r["steps"] for r in rows]
+    assert all(1 <= r["steps"] <= 40 for r in logged)
+    assert any(not math.isnan(r["loss_q"]) for r in logged)  # updates ran
+    if reward == "curiosity":
+        assert all(r["return_intrinsic"] > 0 for r in logged)
+        assert any(not math.isnan(r["loss_forward"]) for r in logged)
+    else:
+        assert all(math.isnan(r["return_intrinsic"]) for r in logged)
+    # best.pt is the policy of the longest episode; it loads and acts on Map-2.
+    test_rows = evaluate(tmp_path / "best.pt", map="map2", episodes=2, seed=0, config=tiny())
+    assert len(test_rows) == 2 and all(r["steps"] >= 1 for r in test_rows)
+
+
+def test_same_seed_gives_the_same_csv_but_wall_time(tmp_path):
+    torch.set_num_threads(1)
+    train(tiny(), reward="curiosity", seed=3, out_dir=tmp_path / "a", progress=False)
+    train(tiny(), reward="curiosity", seed=3, out_dir=tmp_path / "b", progress=False)
+    train(tiny(), reward="curiosity", seed=4, out_dir=tmp_path / "c", progress=False)
+    a, b, c = (strip_wall_time(tmp_path / x / "log.csv") for x in "abc")
+    assert a == b
+    assert a != c
+
+
+class CtrlCAt:
+    """A stand-in recorder that raises KeyboardInterrupt at a given episode and step."""
+
+    def __init__(self, episode, step):
+        self.at = (episode, step)
+
+    def log_map(self, occ_map, root=""):
+        pass
+
+    def log_step(self, *, episode, step, **data):
+        if (episode, step) == self.at:
+            raise KeyboardInterrupt
+
+    def log_episode(self, row, root=""):
+        pass
+
+
+def test_ctrl_c_keeps_the_log_saves_a_checkpoint_and_resume_finishes(tmp_path, capsys):
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny(6), reward="curiosity", seed=1, out_dir=tmp_path, progress=False,
+              recorder=CtrlCAt(episode=3, step=5), record_every=1)
+    assert "--resume" in capsys.readouterr().out
+    kept = read_log(tmp_path / "log.csv")
+    assert [r["episode"] for r in kept] == [0, 1, 2]  # finished episodes are all kept
+    assert (tmp_path / "checkpoint.pt").exists()
+    rows = train(tiny(6), reward="curiosity", seed=1, out_dir=tmp_path, progress=False, resume=True)
+    assert [r["episode"] for r in rows] == [3, 4, 5]
+    assert [r["episode"] for r in read_log(tmp_path / "log.csv")] == [0, 1, 2, 3, 4, 5]
+    assert (tmp_path / "last.pt").exists()
+    # A checkpoint of another run is refused.
+    with pytest.raises(ValueError, match="belongs to another run"):
+        train(tiny(6), reward="extrinsic", seed=1, out_dir=tmp_path, progress=False, resume=True)
+
+
+def test_existing_run_is_refused_unless_overwrite(tmp_path):
+    train(tiny(2), seed=0, out_dir=tmp_path, progress=False)
+    before = (tmp_path / "log.csv").read_text()
+    with pytest.raises(ValueError, match="already holds a run"):
+        train(tiny(2), seed=0, out_dir=tmp_path, progress=False)
+    assert (tmp_path / "log.csv").read_text() == before  # nothing lost
+    train(tiny(2), seed=1, out_dir=tmp_path, progress=False, overwrite=True)
+
+
+def test_bad_arguments_are_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match="Unknown reward 'novelty'"):
+        train(tiny(), reward="novelty", out_dir=tmp_path / "x", progress=False)
+    with pytest.raises(ValueError, match="episodes must be at least 1"):
+        train(replace(tiny(), episodes=0), out_dir=tmp_path / "y", progress=False)
+    with pytest.raises(FileNotFoundError, match="No map named 'map7'"):
+        train(tiny(), map="map7", out_dir=tmp_path / "z", progress=False)
+    with pytest.raises(FileNotFoundError, match="Cannot resume"):
+        train(tiny(), out_dir=tmp_path / "w", progress=False, resume=True)
+
+
+def test_evaluate_refuses_missing_and_corrupt_policies(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nothing.pt"):
+        evaluate(tmp_path / "nothing.pt", episodes=1)
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="bad.pt"):
+        evaluate(bad, episodes=1)
+
+
+def test_epsilon_schedule_is_linear_then_flat():
+    agent = quick().agent
+    assert epsilon_at(0, agent) == agent.epsilon_start
+    assert epsilon_at(agent.epsilon_decay_episodes, agent) == pytest.approx(agent.epsilon_end)
+    assert epsilon_at(10 * agent.epsilon_decay_episodes, agent) == pytest.approx(agent.epsilon_end)
+    half = epsilon_at(agent.epsilon_decay_episodes // 2, agent)
+    assert agent.epsilon_end < half < agent.epsilon_start
+
+
+def test_random_baseline_collides_within_a_few_dozen_steps_on_map1():
+    rows = random_policy_baseline("map1", episodes=20, seed=0)
+    mean = sum(r["steps"] for r in rows) / len(rows)
+    assert 10 < mean < 120

@@ -1,0 +1,34 @@
+import matplotlib
+
+matplotlib.use("Agg")
+
+from explore_kit.config import EnvConfig
+from explore_kit.env import ExploreEnv
+from explore_kit.widgets import draw_frame, drive_by_hand, record_episode, replay
+
+
+def test_drive_by_hand_steps_the_robot_and_stops_at_a_collision():
+    box = drive_by_hand("map1")
+    env = box.env
+    start = env.pose
+    box.press(0)
+    assert env.steps == 1 and env.pose[1] > start[1]  # Map-1 starts facing north
+    for _ in range(200):
+        box.press(0)
+    assert env.collided
+    steps = env.steps
+    box.press(0)
+    assert env.steps == steps  # no stepping after the episode ended
+
+
+def test_record_and_replay_an_episode():
+    env = ExploreEnv("map2", EnvConfig(max_steps=50))
+    frames = record_episode(env, lambda obs: 1, seed=0)
+    assert len(frames) == env.config.max_steps + 1  # spinning in place never collides
+    assert frames[-1].coverage_m2 >= frames[0].coverage_m2
+    widget = replay(env.map, frames)
+    slider = widget.children[0]
+    assert slider.max == len(frames) - 1
+    slider.value = 10
+    fig = draw_frame(env.map, frames[10])
+    assert len(fig.axes) == 2

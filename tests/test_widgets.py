@@ -4,16 +4,17 @@ matplotlib.use("Agg")
 
 from explore_kit.config import EnvConfig
 from explore_kit.env import ExploreEnv
+from conftest import square_room
 from explore_kit.widgets import draw_frame, drive_by_hand, record_episode, replay
 
 
 def test_drive_by_hand_steps_the_robot_and_stops_at_a_collision():
-    box = drive_by_hand("map1")
+    box = drive_by_hand(square_room(inner_cells=12, start=(2.0, 1.75, 0.0)))
     env = box.env
     start = env.pose
     box.press(0)
-    assert env.steps == 1 and env.pose[1] > start[1]  # Map-1 starts facing north
-    for _ in range(200):
+    assert env.steps == 1 and env.pose[0] > start[0]  # facing east
+    for _ in range(60):
         box.press(0)
     assert env.collided
     steps = env.steps

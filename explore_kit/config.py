@@ -132,3 +132,18 @@ def quick() -> TrainConfig:
 def with_changes(config, **changes):
     """A copy of a frozen config with some fields changed (dataclasses.replace)."""
     return replace(config, **changes)
+
+
+QUICK_ENV_VAR = "EXPLORE_KIT_QUICK"
+
+
+def quick_mode() -> bool:
+    """True when the environment variable EXPLORE_KIT_QUICK is 1 (tests, labs in a hurry)."""
+    import os
+
+    return os.environ.get(QUICK_ENV_VAR, "0").strip().lower() in ("1", "true", "yes")
+
+
+def from_environment() -> TrainConfig:
+    """`quick()` if EXPLORE_KIT_QUICK=1 is set, else `paper()`: what notebooks use."""
+    return quick() if quick_mode() else paper()

@@ -1,0 +1,297 @@
+"""Recordings: a real Map-2 run logged to a .rrd file, verified and read back with Rerun's reader.
+
+No viewer is ever opened (EXPLORE_KIT_NO_VIEWER=1).
+"""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import explore_kit
+from explore_kit import recording
+from explore_kit.recording import Recorder, read_recording, recording_properties
+
+DESIGN_ENTITIES = ["/world/map", "/world/explored", "/world/robot", "/world/scan",
+                   "/world/trajectory", "/scan/ranges", "/curves/steps"]
+PROPERTIES = {"map": "map2", "reward": "curiosity", "seed": 7,
+              "config": {"episodes": 3, "gamma": 0.99}}
+
+
+def drive(recorder: Recorder, env, *, episodes: int, max_steps: int, seed: int, root: str = "") -> int:
+    """Random actions on `env`, every step logged like train.run_episode does; returns steps logged."""
+    rng = np.random.default_rng(seed)
+    logged = 0
+    for episode in range(episodes):
+        env.reset(seed=seed + episode)
+        recorder.log_step(episode=episode, step=0, pose=env.pose, ranges=env.ranges,
+                          scan_xy=env.scan_points(), explored=env.coverage.explored,
+                          reward_extrinsic=0.0, reward_intrinsic=0.0, root=root)
+        logged += 1
+        ret = 0.0
+        for _ in range(max_steps):
+            _, reward, terminated, truncated, info = env.step(int(rng.integers(3)))
+            ret += reward
+            recorder.log_step(episode=episode, step=info["step"], pose=env.pose, ranges=env.ranges,
+                              scan_xy=env.scan_points(), explored=env.coverage.explored,
+                              reward_extrinsic=reward, reward_intrinsic=0.01, root=root)
+            logged += 1
+            if terminated or truncated:
+                break
+        recorder.log_episode({"episode": episode, "steps": info["step"], "return_extrinsic": ret,
+                              "return_intrinsic": math.nan, "coverage": info["coverage"],
+                              "coverage_m2": info["coverage_m2"], "epsilon": 0.5}, root=root)
+    return logged
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = explore_kit.ExploreEnv("map2")
+    yield env
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def run(env, tmp_path_factory):
+    """A 3-episode random run on Map-2, recorded to a file: (path, steps logged)."""
+    path = tmp_path_factory.mktemp("rrd") / "run.rrd"
+    with Recorder(path, properties=PROPERTIES) as recorder:
+        recorder.log_map(env.map)
+        steps = drive(recorder, env, episodes=3, max_steps=30, seed=3)
+    return path, steps
+
+
+def rows(store, entity: str, static: bool = False) -> list[dict]:
+    """Rows logged at `entity` (temporal ones, or the static ones), as dicts, in time order."""
+    out = []
+    for chunk in store.stream().to_chunks():
+        if chunk.entity_path == entity and chunk.is_static == static:
+            out += chunk.to_record_batch().to_pylist()
+    return sorted(out, key=lambda r: (r.get("total_step") or 0, r.get("step") or 0))
+
+
+def rerun_cli() -> str:
+    """The `rerun` command installed next to this Python."""
+    cli = Path(sys.executable).parent / "rerun"
+    if not cli.exists():
+        pytest.skip("the rerun CLI is not installed next to this Python")
+    return str(cli)
+
+
+def test_file_passes_rerun_verify(run):
+    path, _ = run
+    result = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "verified without error" in result.stdout + result.stderr
+
+
+def test_design_entities_and_timelines_are_present(run):
+    path, _ = run
+    schema = read_recording(path).schema()
+    assert set(DESIGN_ENTITIES) <= set(schema.entity_paths())
+    timelines = {column.name for column in schema.index_columns()}
+    assert {"episode", "step", "total_step"} <= timelines
+
+
+def test_one_scan_and_one_ranges_row_per_logged_step(run):
+    path, steps = run
+    store = read_recording(path)
+    assert len(rows(store, "/world/scan")) == steps
+    assert len(rows(store, "/scan/ranges")) == steps
+    assert len(rows(store, "/world/robot")) == steps
+
+
+def test_ranges_read_back_as_logged(env, tmp_path):
+    """The bar chart holds the 200 ranges in [0, 1] (float16: three digits)."""
+    path = tmp_path / "ranges.rrd"
+    env.reset(seed=0)
+    with Recorder(path) as recorder:
+        recorder.log_map(env.map)
+        recorder.log_step(episode=0, step=0, pose=env.pose, ranges=env.ranges, scan_xy=env.scan_points(),
+                          explored=env.coverage.explored, reward_extrinsic=0.0, reward_intrinsic=0.0)
+    (row,) = rows(read_recording(path), "/scan/ranges")
+    tensor = row["BarChart:values"][0]
+    assert tensor["shape"] == [200]
+    values = np.array(tensor["buffer"], dtype=np.float32)
+    np.testing.assert_allclose(values, env.ranges, atol=1e-3)
+
+
+def test_explored_is_logged_only_when_it_changes(run):
+    path, steps = run
+    explored = rows(read_recording(path), "/world/explored")
+    assert 3 <= len(explored) < steps  # at least the first step of each episode
+    grids = [bytes(r["GridMap:data"][0]) for r in explored]
+    assert all(a != b for a, b in zip(grids, grids[1:]))
+
+
+def test_explored_repeats_are_skipped(env, tmp_path):
+    path = tmp_path / "same.rrd"
+    env.reset(seed=0)
+    grid = env.coverage.explored.copy()
+    with Recorder(path) as recorder:
+        recorder.log_map(env.map)
+        for step in range(5):
+            if step == 3:
+                grid[grid.shape[0] // 2, :] = True
+            recorder.log_step(episode=0, step=step, pose=env.pose, ranges=env.ranges,
+                              scan_xy=env.scan_points(), explored=grid,
+                              reward_extrinsic=0.0, reward_intrinsic=0.0)
+    explored = rows(read_recording(path), "/world/explored")
+    assert [r["step"] for r in explored] == [0, 3]
+
+
+def test_map_is_placed_in_world_metres_with_row_zero_on_top(env, run):
+    path, _ = run
+    (row,) = rows(read_recording(path), "/world/map", static=True)
+    occ = env.map
+    fmt = row["GridMap:format"][0]
+    assert (fmt["height"], fmt["width"]) == occ.shape
+    assert row["GridMap:cell_size"][0] == pytest.approx(occ.resolution_m)
+    assert row["GridMap:translation"][0][:2] == pytest.approx(list(occ.origin_m))
+    cells = np.frombuffer(bytes(row["GridMap:data"][0]), dtype=np.uint8).reshape(occ.shape)
+    # GridMap draws image row 0 at the largest y, as OccupancyMap stores it: no flip.
+    np.testing.assert_array_equal(cells == recording.MAP_OCCUPIED_VALUE, occ.occupied)
+
+
+def test_robot_pose_and_path_follow_the_steps(run):
+    path, _ = run
+    store = read_recording(path)
+    robot = rows(store, "/world/robot")
+    quaternion = np.array(robot[-1]["Transform3D:quaternion"][0])
+    assert quaternion[:2] == pytest.approx([0.0, 0.0]) and np.linalg.norm(quaternion) == pytest.approx(1.0)
+    trajectory = rows(store, "/world/trajectory")
+    first_of_episode = [r for r in trajectory if r["step"] == 0]
+    assert len(first_of_episode) == 3
+    assert all(len(r["LineStrips3D:strips"][0]) == 1 for r in first_of_episode)  # a new path
+    total = [r["total_step"] for r in trajectory]
+    assert total == sorted(total) and total[-1] > max(r["step"] for r in trajectory)
+
+
+def test_thinned_paths_keep_recent_points():
+    index, sizes = recording._thinned_prefixes(np.array([1, 9, 13]), keep=8, stride=4)
+    rows_ = np.split(index, np.cumsum(sizes)[:-1])
+    assert [list(r) for r in rows_] == [[0], list(range(9)), [0, 4, *range(5, 13)]]
+
+
+def test_curves_skip_missing_and_nan_values(run):
+    path, _ = run
+    store = read_recording(path)
+    entities = store.schema().entity_paths()
+    assert "/curves/return_intrinsic" not in entities  # NaN in every row
+    assert "/curves/loss_q" not in entities  # never given
+    steps = rows(store, "/curves/steps")
+    assert [r["episode"] for r in steps] == [0, 1, 2]
+    assert all(r["Scalars:scalars"][0] >= 1 for r in steps)
+
+
+def test_properties_say_what_the_file_is(run):
+    path, _ = run
+    props = recording_properties(path)
+    assert props["kit_version"] == explore_kit.__version__
+    assert props["map"] == "map2" and props["seed"] == 7 and props["reward"] == "curiosity"
+    assert json.loads(props["config"]) == PROPERTIES["config"]
+
+
+def test_file_carries_a_blueprint(run):
+    from rerun.chunk import RrdReader
+
+    path, _ = run
+    assert RrdReader(path).blueprints()
+
+
+def test_missing_folder_is_refused_before_anything_is_written(tmp_path):
+    missing = tmp_path / "no_such_folder" / "run.rrd"
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        Recorder(missing)
+    assert not missing.parent.exists()
+    with pytest.raises(ValueError, match=r"\.rrd"):
+        Recorder(tmp_path / "run.txt")
+    folder = tmp_path / "dir.rrd"
+    folder.mkdir()
+    with pytest.raises(ValueError, match="folder"):
+        recording.check_recording_path(folder)
+
+
+def test_two_roots_live_side_by_side(env, tmp_path):
+    path = tmp_path / "both.rrd"
+    with Recorder(path, blueprint="side_by_side") as recorder:
+        for seed, root in enumerate(("curiosity", "extrinsic")):
+            recorder.log_map(env.map, root=root)
+            drive(recorder, env, episodes=1, max_steps=5, seed=seed, root=root)
+        assert recorder.roots == ("curiosity", "extrinsic")
+    entities = set(read_recording(path).schema().entity_paths())
+    for root in ("curiosity", "extrinsic"):
+        assert {f"/{root}{e}" for e in DESIGN_ENTITIES} <= entities
+    assert "/world/map" not in entities
+    assert recording.roots_in(path) == ("curiosity", "extrinsic")
+
+
+def test_closed_recorder_refuses_more_data(env, tmp_path):
+    recorder = Recorder(tmp_path / "closed.rrd")
+    recorder.close()
+    recorder.close()  # twice is fine
+    with pytest.raises(RuntimeError, match="closed"):
+        recorder.log_map(env.map)
+
+
+def test_blueprints_for_the_paper_figures():
+    import rerun.blueprint as rrb
+
+    for fig in (5, 6, 7):
+        assert isinstance(recording.figure_blueprint(fig), rrb.Blueprint)
+    assert isinstance(recording.side_by_side_blueprint(), rrb.Blueprint)
+    assert isinstance(recording.default_blueprint(("curiosity", "extrinsic")), rrb.Blueprint)
+    with pytest.raises(ValueError, match="fig"):
+        recording.figure_blueprint(4)
+    with pytest.raises(ValueError, match="blueprint"):
+        Recorder(None, blueprint="fig8")
+
+
+def test_notebook_helper_does_nothing_without_viewer(env, monkeypatch, tmp_path, run):
+    monkeypatch.setenv("EXPLORE_KIT_NO_VIEWER", "1")
+    assert os.environ.get("RERUN_NOTEBOOK_ASSET")  # set when the module was imported
+    memory = Recorder(None, properties={"map": "map2"})
+    memory.log_map(env.map)
+    started = time.perf_counter()
+    assert recording.show_in_notebook(memory) is None
+    assert recording.show_in_notebook(run[0]) is None
+    assert time.perf_counter() - started < 1.0
+    with pytest.raises(FileNotFoundError):
+        recording.show_in_notebook(tmp_path / "missing.rrd")
+    memory.close()
+
+
+def test_total_step_counts_episodes_whose_steps_were_not_logged(env, tmp_path):
+    """Training logs steps only every Nth episode; rows of the others still advance total_step."""
+    path = tmp_path / "sparse.rrd"
+    env.reset(seed=0)
+    state = dict(pose=env.pose, ranges=env.ranges, scan_xy=env.scan_points(),
+                 explored=env.coverage.explored, reward_extrinsic=0.0, reward_intrinsic=0.0)
+    with Recorder(path) as recorder:
+        recorder.log_map(env.map)
+        for step in range(3):
+            recorder.log_step(episode=0, step=step, **state)
+        recorder.log_episode({"episode": 0, "steps": 2})
+        recorder.log_episode({"episode": 1, "steps": 10})  # not recorded step by step
+        recorder.log_step(episode=2, step=0, **state)
+    robot = rows(read_recording(path), "/world/robot")
+    assert [(r["episode"], r["step"], r["total_step"]) for r in robot] == [
+        (0, 0, 0), (0, 1, 1), (0, 2, 2), (2, 0, 12)]
+    steps = rows(read_recording(path), "/curves/steps")
+    assert [r["total_step"] for r in steps] == [2, 12]
+
+
+def test_explored_grid_must_match_the_map(env, tmp_path):
+    with Recorder(tmp_path / "bad.rrd") as recorder:
+        recorder.log_map(env.map)
+        with pytest.raises(ValueError, match="explored"):
+            recorder.log_step(episode=0, step=0, pose=env.pose, ranges=env.ranges,
+                              scan_xy=env.scan_points(), explored=np.zeros((3, 3), bool),
+                              reward_extrinsic=0.0, reward_intrinsic=0.0)

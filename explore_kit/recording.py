@@ -332,6 +332,7 @@ class Recorder:
         self._blueprint = blueprint
         self._roots: dict[str, _RootState] = {}
         self._extents: dict[str, MapExtent] = {}
+        self._lidar: tuple[np.ndarray, float] | None = None
         self._closed = False
 
         self._stream = rr.RecordingStream(application_id, recording_id=recording_id)
@@ -374,11 +375,21 @@ class Recorder:
         if layout_changed:
             self._send_blueprint()
 
+    def set_lidar(self, beam_angles_rad, max_range_m: float) -> None:
+        """Tell the recorder the LiDAR's beam angles [rad, robot frame] and range [m].
+
+        Then `log_step(scan_xy=None, ...)` works: the hits are computed from the ranges and
+        poses of a whole batch at once (~1 us a step instead of ~12 us for env.scan_points()).
+        For ExploreEnv: `set_lidar(env.world.beam_angles, env.config.max_range_m)`.
+        """
+        self._lidar = (np.asarray(beam_angles_rad, dtype=np.float64).copy(), float(max_range_m))
+
     def log_step(self, *, episode: int, step: int, pose, ranges, scan_xy, explored,
                  reward_extrinsic: float, reward_intrinsic: float, root: str = "") -> None:
         """Buffer one step: pose (x [m], y [m], heading [rad]), the 200 ranges in [0, 1], the
-        scan hits (n, 2) in world metres, the explored bool grid (same shape as the map) and
-        the step's rewards. A new `episode` (or a step number going back) starts a new path.
+        scan hits (n, 2) in world metres (or None: computed from the ranges, see `set_lidar`),
+        the explored bool grid (same shape as the map) and the step's rewards. A new `episode`
+        (or a step number going back) starts a new path.
 
         The arrays are copied, so the caller may reuse or mutate them (the env's explored grid
         is updated in place). Call `log_map` for the root first: it places the explored layer.
@@ -399,7 +410,13 @@ class Recorder:
         state.poses.append((x, y, heading))
         state.trajectory.append((x, y))
         state.ranges.append(np.array(ranges, dtype=np.float32))
-        state.scans.append(np.array(scan_xy, dtype=np.float32).reshape(-1, 2))
+        if scan_xy is None:
+            if self._lidar is None:
+                raise ValueError("log_step got scan_xy=None; pass the hits (env.scan_points()) "
+                                 "or call set_lidar(beam_angles_rad, max_range_m) first.")
+            state.scans.append(None)  # computed from the ranges when the batch is sent
+        else:
+            state.scans.append(np.array(scan_xy, dtype=np.float32).reshape(-1, 2))
         state.reward_ext.append(float(reward_extrinsic))
         state.reward_int.append(float(reward_intrinsic))
         if explored is not None:
@@ -554,7 +571,8 @@ class Recorder:
         times = _time_columns(state.episode, steps, total_steps)
         send = self._stream.send_columns
         send(_entity(root, "world/robot"), times, _robot_columns(np.asarray(state.poses)))
-        send(_entity(root, "world/scan"), times, _scan_columns(state.scans))
+        hits, counts = _scan_hits(state.scans, state.poses, state.ranges, self._lidar)
+        send(_entity(root, "world/scan"), times, _scan_columns(hits, counts))
         send(_entity(root, "world/trajectory"), times, _trajectory_columns(state.trajectory, n))
         send(_entity(root, "scan/ranges"), times, _ranges_columns(state.ranges))
         send(_entity(root, "rewards/extrinsic"), times, rr.Scalars.columns(scalars=np.asarray(state.reward_ext)))
@@ -578,10 +596,38 @@ def _robot_columns(poses: np.ndarray):
     return rr.Transform3D.columns(translation=translations, quaternion=quaternions)
 
 
-def _scan_columns(scans: list):
-    """Points3D per row from a list of (k_i, 2) hit arrays [m], drawn at SCAN_Z_M."""
-    counts = np.fromiter((len(s) for s in scans), dtype=np.int64, count=len(scans))
+def _scan_hits(scans: list, poses: list, ranges: list, lidar) -> tuple[np.ndarray, np.ndarray]:
+    """All hits of a batch as one (N, 2) array [m] and the number of hits of each row.
+
+    Rows given as None are computed from their pose and ranges: a beam hits when its range
+    is below 1 (the maximum), at pose + range * max_range_m towards heading + beam angle, as
+    ExploreEnv.scan_points() does.
+    """
+    computed = {}
+    missing = [i for i, scan in enumerate(scans) if scan is None]
+    if missing:
+        beam_angles, max_range_m = lidar
+        pose = np.asarray([poses[i] for i in missing], dtype=np.float64)
+        rng = np.stack([ranges[i] for i in missing])
+        # cos(heading + beam) from the sum formula: two trig calls per row, not 2 per beam.
+        ch, sh = np.cos(pose[:, 2:3]), np.sin(pose[:, 2:3])
+        cb, sb = np.cos(beam_angles), np.sin(beam_angles)
+        dist = rng * max_range_m
+        xy = np.empty(rng.shape + (2,), dtype=np.float32)
+        xy[..., 0] = pose[:, 0:1] + dist * (ch * cb - sh * sb)
+        xy[..., 1] = pose[:, 1:2] + dist * (sh * cb + ch * sb)
+        hit = rng < 1.0
+        if len(missing) == len(scans):  # the usual case: one vectorised pass
+            return xy[hit], hit.sum(axis=1)
+        computed = {i: xy[row][hit[row]] for row, i in enumerate(missing)}
+    scans = [computed.get(i, scan) for i, scan in enumerate(scans)]
+    counts = np.fromiter((len(scan) for scan in scans), dtype=np.int64, count=len(scans))
     hits = np.concatenate(scans) if counts.sum() else np.zeros((0, 2), np.float32)
+    return hits, counts
+
+
+def _scan_columns(hits: np.ndarray, counts: np.ndarray):
+    """Points3D per row: `counts[i]` points of `hits` (N, 2) [m] each, drawn at SCAN_Z_M."""
     return rr.Points3D.columns(positions=_with_z(hits, SCAN_Z_M)).partition(counts)
 
 

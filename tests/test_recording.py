@@ -295,3 +295,20 @@ def test_explored_grid_must_match_the_map(env, tmp_path):
             recorder.log_step(episode=0, step=0, pose=env.pose, ranges=env.ranges,
                               scan_xy=env.scan_points(), explored=np.zeros((3, 3), bool),
                               reward_extrinsic=0.0, reward_intrinsic=0.0)
+
+
+def test_scan_hits_can_be_computed_from_the_ranges(env, tmp_path):
+    """set_lidar + scan_xy=None gives the same points as env.scan_points()."""
+    path = tmp_path / "lidar.rrd"
+    env.reset(seed=1)
+    with Recorder(path) as recorder:
+        recorder.log_map(env.map)
+        recorder.set_lidar(env.world.beam_angles, env.config.max_range_m)
+        recorder.log_step(episode=0, step=0, pose=env.pose, ranges=env.ranges, scan_xy=None,
+                          explored=env.coverage.explored, reward_extrinsic=0.0, reward_intrinsic=0.0)
+        with pytest.raises(ValueError, match="set_lidar"):
+            Recorder(None).log_step(episode=0, step=0, pose=env.pose, ranges=env.ranges, scan_xy=None,
+                                    explored=None, reward_extrinsic=0.0, reward_intrinsic=0.0)
+    (row,) = rows(read_recording(path), "/world/scan")
+    points = np.array(row["Points3D:positions"])
+    np.testing.assert_allclose(points[:, :2], env.scan_points(), atol=1e-4)

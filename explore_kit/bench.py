@@ -74,6 +74,71 @@ def largest_real_map() -> str:
     return max(real, key=lambda n: load_map(n).occupied.size)
 
 
+def train_steps_per_s(reward: str, episodes: int = 20, seed: int = 0) -> float:
+    """Training env steps per second [1/s], one gradient step of each network per env step
+    (the paper preset, single-threaded torch; the first `batch_size` steps have no update)."""
+    from dataclasses import replace
+
+    from .config import paper
+    from .train import train
+
+    config = replace(paper(), episodes=episodes)
+    start = time.perf_counter()
+    rows = train(config, reward=reward, seed=seed, progress=False)
+    return _rate(sum(r["steps"] for r in rows), time.perf_counter() - start)
+
+
+def sb3_dqn_steps_per_s(n_steps: int = 4000, seed: int = 0) -> float | None:
+    """Stable-Baselines3's DQN on the same env and sizes [env steps/s]; None without SB3.
+
+    Same network (64-64), batch 64, buffer 20,000, learning rate 0.002, one gradient step
+    per env step (train_freq=1, gradient_steps=1), learning from step 64 as ours does.
+    """
+    try:
+        from stable_baselines3 import DQN
+    except ImportError:
+        return None
+    env = ExploreEnv("map1", EnvConfig(random_start=True))
+    model = DQN("MlpPolicy", env, learning_rate=0.002, buffer_size=20_000, batch_size=64,
+                gamma=0.99, train_freq=1, gradient_steps=1, learning_starts=64,
+                target_update_interval=2000, policy_kwargs={"net_arch": [64, 64]}, seed=seed,
+                device="cpu", verbose=0)
+    start = time.perf_counter()
+    model.learn(total_timesteps=n_steps)
+    seconds = time.perf_counter() - start
+    env.close()
+    return _rate(n_steps, seconds)
+
+
+def rerun_overhead_pct(episodes: int = 10, repeats: int = 3, seed: int = 0) -> float:
+    """Extra time [%] of a Map-2 evaluation with every step logged to a .rrd file, against
+    the same evaluation (same seed, so the same steps) with no logging; best of `repeats`."""
+    import tempfile
+
+    import torch
+
+    from .agent import QNetwork
+    from .recording import Recorder
+    from .reference import policy_path
+    from .train import evaluate
+
+    try:
+        policy = policy_path("curiosity")
+    except FileNotFoundError:  # no reference run yet: a fixed random network
+        policy = QNetwork(generator=torch.Generator().manual_seed(seed))
+    plain, logged = [], []
+    with tempfile.TemporaryDirectory() as folder:
+        for _ in range(repeats):
+            start = time.perf_counter()
+            evaluate(policy, map="map2", episodes=episodes, seed=seed)
+            plain.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            with Recorder(Path(folder) / "bench.rrd") as recorder:
+                evaluate(policy, map="map2", episodes=episodes, seed=seed, recorder=recorder)
+            logged.append(time.perf_counter() - start)
+    return 100.0 * (min(logged) / min(plain) - 1.0)
+
+
 def run(quick: bool = False) -> dict:
     """Measure everything; `quick` uses fewer steps (for tests of the command itself)."""
     n = 500 if quick else 5000
@@ -84,6 +149,13 @@ def run(quick: bool = False) -> dict:
     big = largest_real_map()
     results["map_build_s"] = map_build_s(big)
     results["map_build_map"] = big
+    results["train_steps_per_s_extrinsic"] = train_steps_per_s("extrinsic", 3 if quick else 20)
+    results["train_steps_per_s_curiosity"] = train_steps_per_s("curiosity", 3 if quick else 20)
+    sb3 = sb3_dqn_steps_per_s(500 if quick else 4000)
+    if sb3 is not None:
+        results["sb3_dqn_steps_per_s"] = sb3
+        results["ours_vs_sb3"] = results["train_steps_per_s_curiosity"] / sb3
+    results["rerun_overhead_pct"] = rerun_overhead_pct(2 if quick else 10, 1 if quick else 3)
     return results
 
 
@@ -91,6 +163,9 @@ TARGETS = {
     "env_steps_per_s": (">=", 1200),
     "env_vs_ceiling": (">=", 0.7),
     "map_build_s": ("<", 2.0),
+    "train_steps_per_s_curiosity": (">=", 600),
+    "ours_vs_sb3": (">=", 1.5),
+    "rerun_overhead_pct": ("<=", 10),
 }
 
 
@@ -105,7 +180,7 @@ def format_table(results: dict) -> str:
         target = ""
         if key in TARGETS:
             op, bound = TARGETS[key]
-            ok = value >= bound if op == ">=" else value < bound
+            ok = {">=": value >= bound, "<": value < bound, "<=": value <= bound}[op]
             target = f"{op} {bound}  {'ok' if ok else 'MISSED'}"
         lines.append(f"{key:34s} {shown}  {target}")
     return "\n".join(lines)

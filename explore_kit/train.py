@@ -110,8 +110,10 @@ def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", se
     curious = False  # whether an intrinsic reward was computed this episode
     losses_q, losses_f = [], []
     if recorder is not None:
+        # The recorder turns ranges into world-frame hits itself, a batch at a time.
+        recorder.set_lidar(env.world.beam_angles, env.config.max_range_m)
         recorder.log_step(episode=episode, step=0, pose=env.pose, ranges=env.ranges,
-                          scan_xy=env.scan_points(), explored=env.coverage.explored,
+                          scan_xy=None, explored=env.coverage.explored,
                           reward_extrinsic=0.0, reward_intrinsic=0.0, root=root)
     while True:
         action = act(obs)
@@ -129,7 +131,7 @@ def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", se
             ret_int += r_int
         if recorder is not None:
             recorder.log_step(episode=episode, step=info["step"], pose=env.pose,
-                              ranges=env.ranges, scan_xy=env.scan_points(),
+                              ranges=env.ranges, scan_xy=None,
                               explored=env.coverage.explored, reward_extrinsic=reward,
                               reward_intrinsic=0.0 if math.isnan(r_int) else r_int, root=root)
         obs = next_obs
@@ -182,6 +184,13 @@ class Learner:
 # --- train ------------------------------------------------------------------------------------
 
 
+def set_torch_for_small_nets() -> None:
+    """One thread and denormals flushed to zero: fastest for 64-unit nets, and part of what
+    makes a seed give the same log byte for byte (both change the floating-point results)."""
+    torch.set_num_threads(1)
+    torch.set_flush_denormal(True)
+
+
 def prepare_out_dir(out_dir, overwrite: bool = False, resume: bool = False) -> Path:
     """Create the run folder; refuse one that already holds a run unless told what to do."""
     out = Path(out_dir)
@@ -232,9 +241,11 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
     recorder: an explore_kit.recording.Recorder; curves are logged every episode, per-step
     data every `record_every` episodes (0: never).
     Ctrl-C stops cleanly: the log is kept, checkpoint.pt is saved, and resume=True goes on.
+    Sets torch to one thread with denormals flushed (`set_torch_for_small_nets`).
     """
     config = config if config is not None else paper()
     check_reward(reward)
+    set_torch_for_small_nets()
     if config.episodes <= 0:
         raise ValueError(f"episodes must be at least 1, got {config.episodes}.")
     torch.manual_seed(seed)
@@ -344,6 +355,7 @@ def evaluate(policy, map="map2", episodes: int = 10, seed: int = 0, recorder=Non
     config = config if config is not None else paper()
     if episodes <= 0:
         raise ValueError(f"episodes must be at least 1, got {episodes}.")
+    set_torch_for_small_nets()
     net = policy if isinstance(policy, QNetwork) else load_policy(policy)
     env = make_env(map, config)
     if recorder is not None:

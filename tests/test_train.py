@@ -61,6 +61,9 @@ class CtrlCAt:
     def log_map(self, occ_map, root=""):
         pass
 
+    def set_lidar(self, beam_angles_rad, max_range_m):
+        pass
+
     def log_step(self, *, episode, step, **data):
         if (episode, step) == self.at:
             raise KeyboardInterrupt

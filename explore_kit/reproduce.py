@@ -70,9 +70,11 @@ def reproduce(out_dir="runs/reproduce", seeds=(0, 1, 2), config: TrainConfig | N
                          f"to replace it or --resume to finish it.")
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    tasks = [(config, reward, seed, run_dir(out, reward, seed), i, progress, overwrite, resume)
-             for i, (seed, reward) in enumerate((s, r) for s in seeds for r in REWARDS)]
     jobs = jobs or default_jobs()
+    # With parallel jobs each run gets its own progress-bar line.
+    tasks = [(config, reward, seed, run_dir(out, reward, seed), i if jobs > 1 else 0, progress,
+              overwrite, resume)
+             for i, (seed, reward) in enumerate((s, r) for s in seeds for r in REWARDS)]
     if jobs == 1:
         for task in tasks:
             _train_one(task)
@@ -92,7 +94,61 @@ def reproduce(out_dir="runs/reproduce", seeds=(0, 1, 2), config: TrainConfig | N
     summary["wall_s"] = {"train": train_s, "total": time.perf_counter() - start, "jobs": jobs}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "summary.md").write_text(summary_table(summary) + "\n")
+    from .figures import save_all
+
+    save_all(out)
+    write_manifest(out, seeds, config, summary["wall_s"])
     return summary
+
+
+def package_versions() -> dict:
+    """Versions of Python and of the packages that can change the numbers."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    versions = {"python": platform.python_version()}
+    for name in ("explore_kit", "torch", "numpy", "pybullet", "rerun-sdk", "gymnasium"):
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def git_commit() -> tuple[str | None, bool]:
+    """The checkout's commit, and whether library or map files have uncommitted changes."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                                text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "explore_kit", "maps"],
+                               cwd=root, capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None, False
+    return commit, bool(dirty)
+
+
+def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict) -> Path:
+    """manifest.json: the command, commit, seeds, config, package versions and wall time."""
+    import sys
+
+    commit, uncommitted = git_commit()
+    manifest = {
+        "command": "explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
+        else " ".join(sys.argv),
+        "commit": commit,
+        "uncommitted_changes": uncommitted,
+        "seeds": list(seeds),
+        "config": config.to_dict(),
+        "versions": package_versions(),
+        "wall_s": wall_s,
+        "cpus": default_jobs(),
+    }
+    path = out / "manifest.json"
+    path.write_text(json.dumps(manifest, indent=2) + "\n")
+    return path
 
 
 def record_side_by_side(out: Path, seed: int, config: TrainConfig, recorder_factory) -> Path:
@@ -150,7 +206,7 @@ def summary_table(summary: dict) -> str:
     ]
     rows = [
         ("training: max episode steps (Map-1)", "train_max_steps"),
-        ("training: mean steps of last 100 episodes", "train_last100_mean_steps"),
+        (f"training: mean steps of last {min(100, summary['episodes'])} episodes", "train_last100_mean_steps"),
         ("test: max episode steps (Map-2)", "test_max_steps"),
         ("test: min episode steps (Map-2)", "test_min_steps"),
         ("test: mean episode steps (Map-2)", "test_mean_steps"),

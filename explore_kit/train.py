@@ -199,7 +199,9 @@ def prepare_out_dir(out_dir, overwrite: bool = False, resume: bool = False) -> P
     has_run = (out / LOG_FILE).exists()
     if resume:
         if not (out / CHECKPOINT_FILE).exists():
-            raise FileNotFoundError(f"Cannot resume: '{out / CHECKPOINT_FILE}' does not exist.")
+            raise FileNotFoundError(
+                f"Cannot resume: '{out / CHECKPOINT_FILE}' does not exist (the run finished, "
+                f"or never started).")
     elif has_run and not overwrite:
         raise ValueError(
             f"Output folder '{out}' already holds a run: pass --overwrite to replace it or "
@@ -306,8 +308,7 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
         env.close()
     if out is not None:
         agent.save(out / LAST_FILE)
-        _save_checkpoint(out / CHECKPOINT_FILE, episode=episode, agent=agent, curiosity=curiosity,
-                         buffer=buffer, rng=rng, best=best, config=config, reward=reward, seed=seed)
+        (out / CHECKPOINT_FILE).unlink(missing_ok=True)  # the run is complete: nothing to resume
     return history
 
 

@@ -80,13 +80,14 @@ def test_ctrl_c_keeps_the_log_saves_a_checkpoint_and_resume_finishes(tmp_path, c
     kept = read_log(tmp_path / "log.csv")
     assert [r["episode"] for r in kept] == [0, 1, 2]  # finished episodes are all kept
     assert (tmp_path / "checkpoint.pt").exists()
+    # A checkpoint of another run is refused, and nothing is lost by trying.
+    with pytest.raises(ValueError, match="belongs to another run"):
+        train(tiny(6), reward="extrinsic", seed=1, out_dir=tmp_path, progress=False, resume=True)
     rows = train(tiny(6), reward="curiosity", seed=1, out_dir=tmp_path, progress=False, resume=True)
     assert [r["episode"] for r in rows] == [3, 4, 5]
     assert [r["episode"] for r in read_log(tmp_path / "log.csv")] == [0, 1, 2, 3, 4, 5]
     assert (tmp_path / "last.pt").exists()
-    # A checkpoint of another run is refused.
-    with pytest.raises(ValueError, match="belongs to another run"):
-        train(tiny(6), reward="extrinsic", seed=1, out_dir=tmp_path, progress=False, resume=True)
+    assert not (tmp_path / "checkpoint.pt").exists()  # finished: nothing left to resume
 
 
 def test_existing_run_is_refused_unless_overwrite(tmp_path):

@@ -65,6 +65,8 @@ def _cmd_train(args) -> int:
 
     torch.set_num_threads(1)
     config = _config(args.quick, args.episodes)
+    if args.scale is not None:
+        config = replace(config, curiosity=replace(config.curiosity, scale=args.scale))
     rrd = _check_recording_path(args.rrd)
     recorder = _recorder(rrd, map=args.map, reward=args.reward, seed=args.seed,
                          config=config.to_dict()) if rrd else None
@@ -160,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--out", required=True, help="run folder: log.csv, best.pt, last.pt")
     train.add_argument("--quick", action="store_true", help="the quick preset (tests, labs)")
+    train.add_argument("--scale", type=float, help="curiosity scale (default: CuriosityConfig's)")
     train.add_argument("--overwrite", action="store_true", help="replace a run in --out")
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
     train.add_argument("--rrd", metavar="PATH", help="write a Rerun recording here")

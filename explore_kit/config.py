@@ -85,9 +85,10 @@ class CuriosityConfig:
     """Hidden layer widths of the forward model 201-64-64-200 (Sec. III-F)."""
     learning_rate: float = 0.002
     """Adam learning rate of the forward model (Sec. IV-A)."""
-    scale: float = 100.0
+    scale: float = 10.0
     """Weight of the intrinsic reward in the total reward: r = r_ext + scale * r_int
-    (not in the paper; chosen by a sweep on Map-1, see README)."""
+    (not in the paper). Chosen on Map-1 only: of 10, 100 and 1000, 10 explored the most in
+    the last 100 of 300 training episodes, mean over seeds 0-2 (README, "Curiosity scale")."""
     error: str = "mse"
     """Eq. 9's error: "mse" (mean squared error, as Pathak et al.) or "signed" (Eq. 9 as
     printed: the mean of signed differences, which cancel)."""

@@ -146,6 +146,24 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+def _cmd_baseline(args) -> int:
+    """A random policy's episode steps and explored area: the numbers in the maps' descriptions."""
+    import numpy as np
+
+    from .train import random_policy_baseline
+
+    config = _config(False)
+    config = replace(config, random_start=args.random_start)
+    rows = random_policy_baseline(args.map, episodes=args.episodes, seed=args.seed, config=config)
+    steps = np.array([r["steps"] for r in rows])
+    area = np.array([r["coverage_m2"] for r in rows])
+    start = "random free poses" if args.random_start else "the map's start"
+    print(f"random policy on {args.map}, {args.episodes} episodes from {start}, seed {args.seed}: "
+          f"steps mean {steps.mean():.1f} (median {np.median(steps):.1f}, max {steps.max()}), "
+          f"explored {area.mean():.1f} m² = {100 * np.mean([r['coverage'] for r in rows]):.1f} %")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="explore-kit", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -191,6 +209,13 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--rrd", metavar="PATH", help="where to write the Map-2 test recording")
     rep.add_argument("--no-rrd", action="store_true", help="write no recording")
     rep.set_defaults(func=_cmd_reproduce)
+
+    base = sub.add_parser("baseline", help="a random policy's episode steps and explored area")
+    base.add_argument("--map", default="map1")
+    base.add_argument("--episodes", type=_positive_int, default=100)
+    base.add_argument("--seed", type=int, default=0)
+    base.add_argument("--random-start", action="store_true", help="random free start poses")
+    base.set_defaults(func=_cmd_baseline)
 
     demo = sub.add_parser("demo", help="random driving on a map, printing the explored area")
     demo.add_argument("--map", default="map1", help="built-in map name or YAML path")

@@ -108,17 +108,18 @@ class World:
         self._ray_from = np.empty((config.n_beams, 3))
         self._ray_to = np.empty((config.n_beams, 3))
         self._ray_from[:, 2] = self._ray_to[:, 2] = config.lidar_height_m
-        # A snapshot of the world at rest, restored on every reset: without it Bullet's
-        # solver warm-starts from the contacts of the previous episode, and the same seed
-        # would not give the same trajectory.
-        self._rest_state = p.saveState(physicsClientId=cid)
 
     # --- robot ------------------------------------------------------------------------------
 
     def reset_robot(self, x: float, y: float, heading: float) -> None:
         """Put the robot at rest at (x [m], y [m]) facing `heading` [rad]."""
         cid = self.client
-        p.restoreState(self._rest_state, physicsClientId=cid)
+        # Lift the robot clear of everything and let the broadphase drop its contact pairs:
+        # otherwise Bullet's solver warm-starts from the last episode's contacts, and the same
+        # seed would not give the same trajectory after a different history.
+        p.resetBasePositionAndOrientation(self.robot_id, [0, 0, 100.0], [0, 0, 0, 1],
+                                          physicsClientId=cid)
+        p.performCollisionDetection(physicsClientId=cid)
         quat = p.getQuaternionFromEuler([0, 0, heading])
         p.resetBasePositionAndOrientation(self.robot_id, [x, y, 0.0], quat, physicsClientId=cid)
         p.resetBaseVelocity(self.robot_id, [0, 0, 0], [0, 0, 0], physicsClientId=cid)

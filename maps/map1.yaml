@@ -2,7 +2,7 @@ name: Map-1
 description: >-
   Training map (paper Fig. 1), 12 x 10 m: a long top corridor, a left corridor with a sharp
   turn, a hall with pillars and a table, two rooms and two dead ends.
-  A random policy (100 episodes, seed 0) lasts 51.9 steps on average (median 40.5, max 191) and explores 8.6 m² (11.7 % of 73.4 m² free).
+  A random policy (explore-kit baseline --map map1: 100 episodes from the start, seed 0) lasts 48.4 steps on average (median 37, max 239) and explores 8.5 m² (11.5 % of 73.4 m² free).
 resolution: 0.25          # metres per character
 start: [1.125, 4.0, 1.5708]   # x [m], y [m], heading [rad]: in the left corridor, facing north
 grid: |

@@ -3,7 +3,7 @@ description: >-
   Test map (paper Fig. 3), 13 x 11 m, never used for training or tuning: a corridor loop around
   two offices with a desk, a shelf and a pillar, a 4 m dead-end corridor and obstacles in the
   corridors.
-  A random policy (100 episodes, seed 0) lasts 64.1 steps on average (median 52.5, max 245) and explores 14.4 m² (16.8 % of 85.8 m² free).
+  A random policy (explore-kit baseline --map map2: 100 episodes from the start, seed 0) lasts 60.6 steps on average (median 48, max 220) and explores 13.7 m² (16.0 % of 85.8 m² free).
 resolution: 0.25          # metres per character
 start: [1.25, 2.0, 1.5708]    # x [m], y [m], heading [rad]: in the west corridor, facing north
 grid: |

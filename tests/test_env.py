@@ -85,6 +85,23 @@ def test_same_seed_gives_same_trajectory():
     assert not np.array_equal(trajectory(3), trajectory(4))
 
 
+@pytest.mark.parametrize("map_name", ["map1", "map2"])
+def test_a_seeded_reset_forgets_the_history_before_it(map_name):
+    env = ExploreEnv(map_name)
+    rng = np.random.default_rng(0)
+    outcomes = set()
+    for _ in range(25):
+        for _ in range(int(rng.integers(0, 40))):  # a different history every time
+            _, _, terminated, truncated, _ = env.step(int(rng.integers(3)))
+            if terminated or truncated:
+                env.reset()
+        env.reset(seed=123)
+        poses = tuple(env.step(a)[4]["pose"] for a in (0, 1, 0, 2))
+        outcomes.add((poses, env.ranges.tobytes()))
+    assert len(outcomes) == 1  # bit for bit the same after every history
+    env.close()
+
+
 def test_start_pose_from_the_map_and_from_options():
     env = ExploreEnv("map1")
     _, info = env.reset(seed=0)

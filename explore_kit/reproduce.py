@@ -32,16 +32,30 @@ def run_dir(out_dir, reward: str, seed: int) -> Path:
 
 
 def _train_one(args) -> str:
-    """One training run in its own process, single-threaded torch (picklable for a Pool)."""
-    import torch
-
-    torch.set_num_threads(1)
+    """One training run in its own process (picklable for a Pool); a finished run of the same
+    config is kept, an unfinished one is resumed when asked."""
     config, reward, seed, out, position, progress, overwrite, resume = args
-    resume = resume and (Path(out) / "checkpoint.pt").exists() and not _finished(out, config)
-    if resume or overwrite or not (Path(out) / "log.csv").exists():
-        train(config, map="map1", reward=reward, seed=seed, out_dir=out, progress=progress,
-              position=position, overwrite=overwrite, resume=resume)
+    out = Path(out)
+    if not overwrite and (out / "log.csv").exists():
+        check_same_run(out, config, reward, seed)
+        if _finished(out, config):
+            return str(out)
+        if not resume:
+            raise ValueError(f"Run folder '{out}' holds an unfinished run: pass --resume to "
+                             f"finish it or --overwrite to start again.")
+    resume = resume and (out / "checkpoint.pt").exists()
+    train(config, map="map1", reward=reward, seed=seed, out_dir=out, progress=progress,
+          position=position, overwrite=overwrite, resume=resume)
     return str(out)
+
+
+def check_same_run(out: Path, config: TrainConfig, reward: str, seed: int) -> None:
+    """Refuse to reuse a run folder that was trained with another reward, seed or config."""
+    saved = json.loads((out / "config.json").read_text()) if (out / "config.json").exists() else {}
+    expected = json.loads(json.dumps(config.to_dict()))  # tuples become lists, as in the file
+    if (saved.get("reward"), saved.get("seed"), saved.get("config")) != (reward, seed, expected):
+        raise ValueError(f"Run folder '{out}' was trained with another reward, seed or config: "
+                         f"pass --overwrite to train it again.")
 
 
 def _finished(out, config: TrainConfig) -> bool:

@@ -25,9 +25,13 @@ Timelines (all sequences):
   explored area); the per-episode curves live here.
 - `step`: the step within its episode (0 is the reset). Handy for queries ("step 50 of every
   episode"); scrubbing it mixes episodes, because every episode has a step 50.
-- `total_step`: steps since the start of the run of this root (episode offset + step), used to
-  replay a run from start to end. Curves carry it too (at the last step of their episode), so
-  they also show when this timeline is selected.
+- `total_step`: rows since the start of the run of this root (episode offset + step), used to
+  replay a run from start to end. An episode of N steps has N + 1 rows (the reset at step 0,
+  then steps 1..N), so the next episode's offset is N + 1 higher and total_step is strictly
+  increasing: the reset of an episode never shares a time with the last step of the previous
+  one. Episodes whose steps were not logged (training's `record_every`) still advance it, by
+  the `steps` of their `log_episode` row. Curves carry it too (at the last step of their
+  episode), so they also show when this timeline is selected.
 
 Speed: `log_step` only copies its arguments into buffers (a few microseconds); the buffers go
 to Rerun with one `send_columns` call per entity at the end of each episode, every
@@ -66,7 +70,7 @@ import rerun.blueprint as rrb  # noqa: E402
 __all__ = [
     "CURVE_KEYS", "Recorder", "check_recording_path", "default_blueprint", "figure_blueprint",
     "side_by_side_blueprint", "named_blueprint", "show_in_notebook", "read_recording",
-    "recording_properties", "entity_paths", "roots_in",
+    "recording_properties", "entity_paths", "roots_in", "camera_height_m",
 ]
 
 CURVE_KEYS = ("steps", "return_extrinsic", "return_intrinsic", "mean_intrinsic", "coverage",
@@ -269,7 +273,7 @@ class _RootState:
 
     episode: int | None = None           # episode being buffered
     last_step: int = 0                   # last step logged in it
-    steps_done: int = 0                  # env steps of finished episodes (total_step offset)
+    steps_done: int = 0                  # rows of finished episodes (steps + 1 each): offset
     episode_counted: bool = False        # log_episode already added its steps to steps_done
     episode_rows: int = 0                # per-episode rows logged (fallback episode index)
     trajectory: list = field(default_factory=list)      # (x, y) of this episode so far [m]
@@ -446,13 +450,20 @@ class Recorder:
         episode = int(episode) if episode is not None else state.episode_rows
         state.episode_rows += 1
         steps = _finite(row.get("steps"))
+        current = episode == state.episode and not state.episode_counted
         if steps is not None:
-            state.steps_done += int(steps)
-            if episode == state.episode:
+            steps = max(int(steps), 0)
+            if current:  # never below what was logged, so rows cannot overlap the next episode
+                steps = max(steps, state.last_step)
+            last_total = state.steps_done + steps       # total_step of the episode's last step
+            state.steps_done += steps + 1               # its rows: the reset and steps 1..N
+            if current:
                 state.episode_counted = True
+        else:  # length unknown: _start_episode counts the logged rows later
+            last_total = state.steps_done + (state.last_step if current else 0)
         self._stream.reset_time()
         self._stream.set_time("episode", sequence=episode)
-        self._stream.set_time("total_step", sequence=state.steps_done)
+        self._stream.set_time("total_step", sequence=last_total)
         for key in CURVE_KEYS:
             value = _finite(row.get(key))
             if value is None:
@@ -500,10 +511,14 @@ class Recorder:
         """The underlying `rr.RecordingStream`, for logging extra entities yourself."""
         return self._stream
 
-    def blueprint(self):
-        """The blueprint this recorder sends (resolved for the roots and maps seen so far)."""
+    def blueprint(self, viewer_px=None):
+        """The blueprint this recorder sends (resolved for the roots and maps seen so far).
+
+        `viewer_px` (width, height) [px] fits a named blueprint's map cameras to a notebook
+        viewer of that size (default: Rerun's 640 x 480).
+        """
         if isinstance(self._blueprint, str):
-            return named_blueprint(self._blueprint, self.roots or ("",), self._extents)
+            return named_blueprint(self._blueprint, self.roots or ("",), self._extents, viewer_px)
         return self._blueprint
 
     # -- internals --
@@ -554,7 +569,7 @@ class Recorder:
         """Send the previous episode's steps and reset the path and explored memory."""
         self._send_steps(root, state)
         if state.episode is not None and not state.episode_counted:
-            state.steps_done += state.last_step  # no row told us its length: use its steps
+            state.steps_done += state.last_step + 1  # no row told us its length: its rows
         state.episode = episode
         state.episode_counted = False
         state.last_step = 0
@@ -728,16 +743,62 @@ CURVE_GROUPS = (
 )
 
 
-def map_view(root: str = "", extent: MapExtent | None = None, name: str | None = None):
+# Camera fitting. Rerun 0.41 has no "fit to bounds" for a blueprint's 3D eye and no way to set
+# its field of view: EyeControls3D takes position, look_target, eye_up, kind, speed, tracking
+# and spin only, and the viewer draws every 3D eye with a 55 degree vertical field of view
+# (re_view_spatial's Eye::DEFAULT_FOV_Y). So the camera height is computed here from the map's
+# extent and the aspect ratio (width / height) its view will have in the notebook viewer.
+VIEW_FOV_Y_RAD = math.radians(55.0)
+"""Vertical field of view of Rerun's 3D view camera (fixed by the viewer) [rad]."""
+FIT_MARGIN = 1.25
+"""The fitted map spans 1 / FIT_MARGIN (80 %) of the view along its tighter direction."""
+NOTEBOOK_VIEWER_PX = (640, 480)
+"""Default size of `rerun.notebook.Viewer` (width, height) [px]; blueprints are laid out for it."""
+_VIEWER_CHROME_PX = 70   # top bar (~38 px) and the folded time panel (~30 px) [px]
+_VIEW_TITLE_PX = 25      # title bar of each view [px]
+
+
+def camera_height_m(extent: MapExtent, aspect: float = 1.0, margin: float = FIT_MARGIN) -> float:
+    """Height above the map [m] at which a camera looking straight down shows all of it.
+
+    `aspect` is the view's width / height. Seen from height h, the view spans
+    2 h tan(fov_y / 2) vertically and `aspect` times that horizontally; both must hold the
+    map's extent times `margin`. A view wider than `aspect` still shows the whole map.
+    """
+    if aspect <= 0 or margin <= 0:
+        raise ValueError(f"aspect and margin must be positive, got {aspect!r} and {margin!r}.")
+    needed_m = margin * max(extent.height_m, extent.width_m / aspect)
+    return needed_m / (2.0 * math.tan(VIEW_FOV_Y_RAD / 2.0))
+
+
+def _view_aspect(width_share: float, height_share: float, viewer_px=None) -> float:
+    """Width / height of a view taking these shares of a notebook viewer of `viewer_px`.
+
+    `viewer_px` (width, height) [px] defaults to NOTEBOOK_VIEWER_PX; "auto" or None entries
+    fall back to it too (an "auto" width is at least as wide in a usual notebook).
+    """
+    default_w, default_h = NOTEBOOK_VIEWER_PX
+    width, height = viewer_px if viewer_px is not None else (None, None)
+    width = width if isinstance(width, (int, float)) and width > 0 else default_w
+    height = height if isinstance(height, (int, float)) and height > 0 else default_h
+    view_w = width * width_share
+    view_h = max((height - _VIEWER_CHROME_PX) * height_share - _VIEW_TITLE_PX, 40.0)
+    return view_w / view_h
+
+
+def map_view(root: str = "", extent: MapExtent | None = None, name: str | None = None,
+             aspect: float = 1.0):
     """Top-down 3D view of one root's world: map, explored cells, path, scan and robot.
 
-    With `extent` the camera starts above the map centre, looking down with y up.
+    With `extent` the camera starts above the map centre, looking down with y up, high enough
+    to show the whole map with a margin in a view of width / height `aspect` or wider (see
+    `camera_height_m`).
     """
     root = _clean_root(root)
     eye = None
     if extent is not None:
         cx, cy = extent.center_m
-        height_m = 1.0 * max(extent.width_m, extent.height_m)
+        height_m = camera_height_m(extent, aspect)
         eye = rrb.EyeControls3D(position=(cx, cy, height_m), look_target=(cx, cy, 0.0),
                                 eye_up=(0.0, 1.0, 0.0), kind=rrb.Eye3DKind.Orbital)
     return rrb.Spatial3DView(origin=_entity(root, "world"), name=name or f"{root or 'world'} map",
@@ -768,15 +829,19 @@ def _panels(timeline: str) -> list:
             rrb.TimePanel(timeline=timeline, state="collapsed")]
 
 
-def default_blueprint(roots=("",), extents: dict | None = None, occ_map=None) -> rrb.Blueprint:
+def default_blueprint(roots=("",), extents: dict | None = None, occ_map=None,
+                      viewer_px=None) -> rrb.Blueprint:
     """Map view(s) with ranges, per-step rewards and the per-episode curves in tabs.
 
     `extents` maps root -> MapExtent (the Recorder passes them); `occ_map` places the camera
-    for every root at once. The time panel starts on `total_step`, to replay the run.
+    for every root at once. The cameras fit the whole map in a notebook viewer of
+    `viewer_px` (width, height) [px], by default Rerun's 640 x 480. The time panel starts on
+    `total_step`, to replay the run.
     """
     roots = tuple(_clean_root(r) for r in roots) or ("",)
     extents = _extents_for(roots, extents, occ_map)
-    maps = rrb.Horizontal(*[map_view(r, extents.get(r)) for r in roots])
+    aspect = _view_aspect(3 / 5 / len(roots), 1.0, viewer_px)  # maps: 3/5 of the width
+    maps = rrb.Horizontal(*[map_view(r, extents.get(r), aspect=aspect) for r in roots])
     side = rrb.Vertical(
         rrb.Horizontal(*[ranges_view(r) for r in roots]),
         rrb.Tabs(rewards_view(roots), *[curves_view(t, k, roots) for t, k in CURVE_GROUPS]),
@@ -812,12 +877,16 @@ def figure_blueprint(fig: int, roots=None) -> rrb.Blueprint:
 
 
 def side_by_side_blueprint(roots=("curiosity", "extrinsic"), extents: dict | None = None,
-                           occ_map=None) -> rrb.Blueprint:
+                           occ_map=None, viewer_px=None) -> rrb.Blueprint:
     """Both policies on one map, side by side: map and ranges per root, Fig. 7 and explored
-    area below. The time panel starts on `episode` (each episode's end state)."""
+    area below. The cameras fit the whole map in a notebook viewer of `viewer_px` (width,
+    height) [px], by default 640 x 480. The time panel starts on `episode` (each episode's
+    end state)."""
     roots = tuple(_clean_root(r) for r in roots)
     extents = _extents_for(roots, extents, occ_map)
-    columns = [rrb.Vertical(map_view(r, extents.get(r)), ranges_view(r), row_shares=[4, 1])
+    aspect = _view_aspect(1 / max(len(roots), 1), 3 / 4 * 4 / 5, viewer_px)
+    columns = [rrb.Vertical(map_view(r, extents.get(r), aspect=aspect), ranges_view(r),
+                            row_shares=[4, 1])
                for r in roots]
     curves = rrb.Horizontal(curves_view("Test episode steps (Fig. 7)", ("steps",), roots),
                             curves_view("Explored area [m²]", ("coverage_m2",), roots))
@@ -825,13 +894,17 @@ def side_by_side_blueprint(roots=("curiosity", "extrinsic"), extents: dict | Non
                          *_panels("episode"))
 
 
-def named_blueprint(name: str, roots, extents: dict | None = None) -> rrb.Blueprint:
-    """The blueprint called `name` ("default", "side_by_side", "fig5", "fig6", "fig7")."""
+def named_blueprint(name: str, roots, extents: dict | None = None, viewer_px=None) -> rrb.Blueprint:
+    """The blueprint called `name` ("default", "side_by_side", "fig5", "fig6", "fig7").
+
+    `viewer_px` (width, height) [px] of the notebook viewer lets the map cameras fit it.
+    """
     if name == "default":
-        return default_blueprint(roots, extents)
+        return default_blueprint(roots, extents, viewer_px=viewer_px)
     if name == "side_by_side":
         named = tuple(r for r in roots if r)
-        return side_by_side_blueprint(named if len(named) >= 2 else ("curiosity", "extrinsic"), extents)
+        return side_by_side_blueprint(named if len(named) >= 2 else ("curiosity", "extrinsic"),
+                                      extents, viewer_px=viewer_px)
     if name in ("fig5", "fig6", "fig7"):
         named = tuple(r for r in roots if r)
         return figure_blueprint(int(name[3]), named or None)
@@ -937,25 +1010,26 @@ def show_in_notebook(recorder_or_path, blueprint=None, width: int | str | None =
     _prefer_local_viewer_assets()
     from rerun.notebook import Viewer
 
+    viewer_px = (width, height)  # the map cameras fit a viewer of this size
     if isinstance(source, Recorder) and source.path is None:
         if not source._closed:
             source.flush()
         Viewer(recording=source.stream, width=width, height=height,
-               blueprint=blueprint if blueprint is not None else source.blueprint()).display()
+               blueprint=blueprint if blueprint is not None else source.blueprint(viewer_px)).display()
         return None
     if isinstance(source, Recorder):
         if not source._closed:
             source.flush()
         if blueprint is None:
-            blueprint = source.blueprint()
+            blueprint = source.blueprint(viewer_px)
         source = source.path
     store = read_recording(source)
     if blueprint is None:
         roots = roots_in(source)
         extents = _map_extents_in(store)
         named = tuple(r for r in roots if r)
-        blueprint = (side_by_side_blueprint(named, extents) if len(named) >= 2
-                     else default_blueprint(roots, extents))
+        blueprint = (side_by_side_blueprint(named, extents, viewer_px=viewer_px) if len(named) >= 2
+                     else default_blueprint(roots, extents, viewer_px=viewer_px))
     from rerun.chunk import RrdReader
 
     with warnings.catch_warnings():

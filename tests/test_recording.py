@@ -254,6 +254,33 @@ def test_blueprints_for_the_paper_figures():
         Recorder(None, blueprint="fig8")
 
 
+def eye_position(view) -> list:
+    """(x, y, z) [m] of a Spatial3DView's blueprint camera."""
+    return view.properties["EyeControls3D"].position.as_arrow_array().to_pylist()[0]
+
+
+def test_map_camera_frames_the_whole_map_with_a_margin(env):
+    """Rerun's 3D eye sees 55 degrees vertically: the camera height fits the map for the view's
+    width / height, with FIT_MARGIN to spare, where 1.0 * max(w, h) cut Map-2 off."""
+    extent = recording.MapExtent.of(env.map)
+    half_fov = math.tan(recording.VIEW_FOV_Y_RAD / 2)
+    for aspect in (0.45, 0.7, 1.0, 1.45, 2.2):
+        height_m = recording.camera_height_m(extent, aspect)
+        seen_h = 2 * height_m * half_fov
+        seen_w = aspect * seen_h
+        fit = min(seen_w / extent.width_m, seen_h / extent.height_m)
+        assert fit == pytest.approx(recording.FIT_MARGIN)  # whole map, margin, no more
+    view = recording.map_view("", extent, aspect=0.7)
+    x, y, z = eye_position(view)
+    assert (x, y) == pytest.approx(extent.center_m)
+    assert z == pytest.approx(recording.camera_height_m(extent, 0.7))
+    assert z > 1.3 * max(extent.width_m, extent.height_m)
+    # A taller viewer (notebook 00 uses height=640) makes the map view narrower: camera higher.
+    assert recording._view_aspect(3 / 5, 1.0, (640, 640)) < recording._view_aspect(3 / 5, 1.0)
+    with pytest.raises(ValueError, match="aspect"):
+        recording.camera_height_m(extent, 0.0)
+
+
 def test_notebook_helper_does_nothing_without_viewer(env, monkeypatch, tmp_path, run):
     monkeypatch.setenv("EXPLORE_KIT_NO_VIEWER", "1")
     assert os.environ.get("RERUN_NOTEBOOK_ASSET")  # set when the module was imported
@@ -282,10 +309,60 @@ def test_total_step_counts_episodes_whose_steps_were_not_logged(env, tmp_path):
         recorder.log_episode({"episode": 1, "steps": 10})  # not recorded step by step
         recorder.log_step(episode=2, step=0, **state)
     robot = rows(read_recording(path), "/world/robot")
+    # Episode 0 has 3 rows (0..2), episode 1 has 11 (3..13): episode 2's reset is at 14.
     assert [(r["episode"], r["step"], r["total_step"]) for r in robot] == [
-        (0, 0, 0), (0, 1, 1), (0, 2, 2), (2, 0, 12)]
+        (0, 0, 0), (0, 1, 1), (0, 2, 2), (2, 0, 14)]
     steps = rows(read_recording(path), "/curves/steps")
-    assert [r["total_step"] for r in steps] == [2, 12]
+    assert [r["total_step"] for r in steps] == [2, 13]  # at the last step of each episode
+
+
+def test_total_step_is_strictly_increasing_across_episodes(env, tmp_path):
+    """An episode of N steps has N + 1 rows (reset, steps 1..N): the next reset comes after them.
+
+    Before, the offset grew by N only, so a reset shared its total_step with the previous
+    episode's last step and the viewer averaged e.g. a collision's -100 with the reset's 0.
+    An episode whose steps were not logged (train's record_every) still takes its N + 1.
+    """
+    path = tmp_path / "boundaries.rrd"
+    rng = np.random.default_rng(5)
+    unlogged_steps = 7
+    with Recorder(path) as recorder:
+        recorder.log_map(env.map)
+        for episode in range(4):
+            if episode == 1:
+                recorder.log_episode({"episode": 1, "steps": unlogged_steps})
+                continue
+            env.reset(seed=episode)
+            recorder.log_step(episode=episode, step=0, pose=env.pose, ranges=env.ranges,
+                              scan_xy=env.scan_points(), explored=env.coverage.explored,
+                              reward_extrinsic=0.0, reward_intrinsic=0.0)
+            for _ in range(12):
+                _, reward, terminated, truncated, info = env.step(int(rng.integers(3)))
+                recorder.log_step(episode=episode, step=info["step"], pose=env.pose,
+                                  ranges=env.ranges, scan_xy=env.scan_points(),
+                                  explored=env.coverage.explored, reward_extrinsic=reward,
+                                  reward_intrinsic=0.0)
+                if terminated or truncated:
+                    break
+            recorder.log_episode({"episode": episode, "steps": info["step"]})
+    store = read_recording(path)
+    scan = sorted(rows(store, "/world/scan"), key=lambda r: (r["episode"], r["step"]))
+    total = [r["total_step"] for r in scan]
+    assert len(scan) > 3 and {r["episode"] for r in scan} == {0, 2, 3}
+    assert all(a < b for a, b in zip(total, total[1:])), total
+    assert len(set(total)) == len(total)
+    for kind in ("extrinsic", "intrinsic"):  # one reward per total_step: nothing averaged
+        reward_times = [r["total_step"] for r in rows(store, f"/rewards/{kind}")]
+        assert len(set(reward_times)) == len(reward_times) == len(scan)
+    last = {e: max(r["total_step"] for r in scan if r["episode"] == e) for e in (0, 2)}
+    first = {e: min(r["total_step"] for r in scan if r["episode"] == e) for e in (0, 2, 3)}
+    assert first[0] == 0
+    assert first[2] == last[0] + 1 + (unlogged_steps + 1)  # episode 1's rows are counted
+    assert first[3] == last[2] + 1
+    curves = rows(store, "/curves/steps")
+    assert [r["episode"] for r in curves] == [0, 1, 2, 3]
+    assert curves[0]["total_step"] == last[0] and curves[2]["total_step"] == last[2]
+    assert curves[1]["total_step"] == last[0] + 1 + unlogged_steps
 
 
 def test_explored_grid_must_match_the_map(env, tmp_path):

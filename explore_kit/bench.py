@@ -110,9 +110,13 @@ def sb3_dqn_steps_per_s(n_steps: int = 4000, seed: int = 0) -> float | None:
     return _rate(n_steps, seconds)
 
 
-def rerun_overhead_pct(episodes: int = 10, repeats: int = 3, seed: int = 0) -> float:
+def rerun_overhead_pct(episodes: int = 10, repeats: int = 5, seed: int = 0) -> float:
     """Extra time [%] of a Map-2 evaluation with every step logged to a .rrd file, against
-    the same evaluation (same seed, so the same steps) with no logging; best of `repeats`."""
+    the same evaluation (same seed, so the same steps) with no logging.
+
+    The two are run in turns, `repeats` pairs; the median of the pairs' ratios is reported,
+    so a burst of load on a shared machine moves one pair, not the result.
+    """
     import tempfile
 
     import torch
@@ -126,17 +130,20 @@ def rerun_overhead_pct(episodes: int = 10, repeats: int = 3, seed: int = 0) -> f
         policy = policy_path("curiosity")
     except FileNotFoundError:  # no reference run yet: a fixed random network
         policy = QNetwork(generator=torch.Generator().manual_seed(seed))
-    plain, logged = [], []
+    ratios = []
     with tempfile.TemporaryDirectory() as folder:
+        # Warm-up, not counted: Rerun's first recording starts its writer threads.
+        with Recorder(Path(folder) / "warmup.rrd") as recorder:
+            evaluate(policy, map="map2", episodes=1, seed=seed, recorder=recorder)
         for _ in range(repeats):
             start = time.perf_counter()
             evaluate(policy, map="map2", episodes=episodes, seed=seed)
-            plain.append(time.perf_counter() - start)
+            plain = time.perf_counter() - start
             start = time.perf_counter()
             with Recorder(Path(folder) / "bench.rrd") as recorder:
                 evaluate(policy, map="map2", episodes=episodes, seed=seed, recorder=recorder)
-            logged.append(time.perf_counter() - start)
-    return 100.0 * (min(logged) / min(plain) - 1.0)
+            ratios.append((time.perf_counter() - start) / plain)
+    return 100.0 * (float(np.median(ratios)) - 1.0)
 
 
 def run(quick: bool = False) -> dict:
@@ -155,7 +162,7 @@ def run(quick: bool = False) -> dict:
     if sb3 is not None:
         results["sb3_dqn_steps_per_s"] = sb3
         results["ours_vs_sb3"] = results["train_steps_per_s_curiosity"] / sb3
-    results["rerun_overhead_pct"] = rerun_overhead_pct(2 if quick else 10, 1 if quick else 3)
+    results["rerun_overhead_pct"] = rerun_overhead_pct(2 if quick else 10, 1 if quick else 5)
     return results
 
 
@@ -195,6 +202,11 @@ def main(json_path: str | None = None, quick: bool = False) -> dict:
     results = run(quick=quick)
     print(format_table(results))
     if json_path:
+        from .reproduce import git_commit, package_versions
+
+        commit, uncommitted = git_commit()
+        results = {**results, "commit": commit, "uncommitted_changes": uncommitted,
+                   "versions": package_versions()}
         path = Path(json_path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(results, indent=2) + "\n")

@@ -84,6 +84,7 @@ def reproduce(out_dir="runs/reproduce", seeds=(0, 1, 2), config: TrainConfig | N
                          f"to replace it or --resume to finish it.")
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    commit = git_commit()  # the code that trains, read before anything runs
     jobs = jobs or default_jobs()
     # With parallel jobs each run gets its own progress-bar line.
     tasks = [(config, reward, seed, run_dir(out, reward, seed), i if jobs > 1 else 0, progress,
@@ -111,7 +112,7 @@ def reproduce(out_dir="runs/reproduce", seeds=(0, 1, 2), config: TrainConfig | N
     from .figures import save_all
 
     save_all(out)
-    write_manifest(out, seeds, config, summary["wall_s"])
+    write_manifest(out, seeds, config, summary["wall_s"], commit)
     return summary
 
 
@@ -144,11 +145,12 @@ def git_commit() -> tuple[str | None, bool]:
     return commit, bool(dirty)
 
 
-def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict) -> Path:
-    """manifest.json: the command, commit, seeds, config, package versions and wall time."""
+def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=None) -> Path:
+    """manifest.json: the command, commit (as `git_commit()` returns it when the run began),
+    seeds, config, package versions and wall time."""
     import sys
 
-    commit, uncommitted = git_commit()
+    commit, uncommitted = commit if commit is not None else git_commit()
     manifest = {
         "command": "explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
         else " ".join(sys.argv),

@@ -115,6 +115,7 @@ def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", se
         recorder.log_step(episode=episode, step=0, pose=env.pose, ranges=env.ranges,
                           scan_xy=None, explored=env.coverage.explored,
                           reward_extrinsic=0.0, reward_intrinsic=0.0, root=root)
+        seen_logged = env.coverage.n_seen  # explored cells are sent only when they change
     while True:
         action = act(obs)
         next_obs, reward, terminated, truncated, info = env.step(action)
@@ -130,9 +131,12 @@ def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", se
             curious = True
             ret_int += r_int
         if recorder is not None:
+            explored = None
+            if env.coverage.n_seen != seen_logged:
+                explored, seen_logged = env.coverage.explored, env.coverage.n_seen
             recorder.log_step(episode=episode, step=info["step"], pose=env.pose,
                               ranges=env.ranges, scan_xy=None,
-                              explored=env.coverage.explored, reward_extrinsic=reward,
+                              explored=explored, reward_extrinsic=reward,
                               reward_intrinsic=0.0 if math.isnan(r_int) else r_int, root=root)
         obs = next_obs
         if terminated or truncated:

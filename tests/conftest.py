@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 
 from explore_kit.maps import OccupancyMap
 
@@ -24,3 +25,13 @@ def write_map(tmp_path):
         return path
 
     return write
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """One torch thread, as in training: small matrices gain nothing from more, and on a busy
+    machine an extra thread waiting for a core makes every op slow."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

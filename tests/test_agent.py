@@ -13,16 +13,6 @@ from explore_kit.agent import (
 from explore_kit.config import AgentConfig
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """One torch thread, as in training: small matrices gain nothing from more, and on a busy
-    machine an extra thread waiting for a core makes every op slow."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 GAMMA = 0.99
 
 

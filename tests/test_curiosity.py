@@ -9,16 +9,6 @@ from explore_kit.config import CuriosityConfig
 from explore_kit.curiosity import Curiosity, ForwardModel, action_feature, prediction_error
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """One torch thread, as in training: small matrices gain nothing from more, and on a busy
-    machine an extra thread waiting for a core makes every op slow."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def test_prediction_error_mse_and_signed_by_hand():
     pred = torch.tensor([[1.0, 3.0], [0.5, 0.5]])
     target = torch.tensor([[2.0, 2.0], [0.0, 0.0]])

@@ -493,8 +493,9 @@ def read_checkpoint(path) -> dict:
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:  # torch raises many kinds here: pickle, zip, EOF, runtime errors
+        # One sentence for the user; torch's own (multi-line) message stays in the chain.
         raise ValueError(f"Checkpoint {path} is corrupt or not a torch checkpoint "
-                         f"({type(error).__name__}: {error}).") from error
+                         f"({type(error).__name__}).") from error
 
 
 def q_network_sizes(state, source: str = "the state dict") -> tuple[int, ...]:

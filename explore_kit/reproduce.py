@@ -45,7 +45,8 @@ def _train_one(args) -> str:
                              f"finish it or --overwrite to start again.")
     resume = resume and (out / "checkpoint.pt").exists()
     train(config, map="map1", reward=reward, seed=seed, out_dir=out, progress=progress,
-          position=position, overwrite=overwrite, resume=resume)
+          position=position, overwrite=overwrite, resume=resume,
+          resume_command=f"explore-kit reproduce --out {out.parent} --resume")
     return str(out)
 
 

@@ -239,7 +239,8 @@ def _load_checkpoint(path: Path) -> dict:
 
 def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsic", seed: int = 0,
           out_dir=None, recorder=None, record_every: int = 0, progress: bool = True,
-          overwrite: bool = False, resume: bool = False, position: int = 0) -> list[dict]:
+          overwrite: bool = False, resume: bool = False, position: int = 0,
+          resume_command: str | None = None) -> list[dict]:
     """Train Double DQN on `map` (Map-1) for config.episodes episodes; returns the log rows.
 
     reward: "extrinsic" (Eq. 8 alone) or "curiosity" (Eq. 8 + scale * Eq. 9).
@@ -303,8 +304,9 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
         if out is not None:
             _save_checkpoint(out / CHECKPOINT_FILE, episode=episode, agent=agent, curiosity=curiosity,
                              buffer=buffer, rng=rng, best=best, config=config, reward=reward, seed=seed)
+            command = resume_command or f"explore-kit train --reward {reward} --seed {seed} --out {out} --resume"
             print(f"\nStopped at episode {episode}; the log is kept in {out / LOG_FILE}. "
-                  f"Resume with: explore-kit train --reward {reward} --seed {seed} --out {out} --resume")
+                  f"Resume with: {command}")
         raise
     finally:
         if log is not None:

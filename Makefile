@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)            ## create .venv and install the kit with its test and bench extras
 
 reproduce: $(STAMP)        ## the paper reproduction: train both rewards on Map-1, test on Map-2
-	$(BIN)/explore-kit reproduce --out runs/reproduce
+	$(BIN)/explore-kit reproduce --out runs/reproduce --resume
 
 test: $(STAMP)             ## unit tests and the notebooks in quick mode
 	$(BIN)/python -m pytest -q

@@ -561,9 +561,10 @@ class Recorder:
         log(_entity(root, "scan/ranges"),
             [rr.components.ColorBatch([color]).described(rr.BarChart.descriptor_color())], static=True)
         for kind in ("extrinsic", "intrinsic"):
+            # MinMax: zoomed out, a -100 stays -100 instead of being averaged with its neighbours.
             log(_entity(root, f"rewards/{kind}"), rr.SeriesLines(
-                colors=_curve_color(root, f"reward_{kind}"), names=_series_name(root, f"reward {kind}")),
-                static=True)
+                colors=_curve_color(root, f"reward_{kind}"), names=_series_name(root, f"reward {kind}"),
+                aggregation_policy="MinMax"), static=True)
 
     def _start_episode(self, root: str, state: _RootState, episode: int) -> None:
         """Send the previous episode's steps and reset the path and explored memory."""

@@ -7,7 +7,6 @@ measured in the same process one after the other, so a slow or busy machine move
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 
@@ -198,7 +197,6 @@ def main(json_path: str | None = None, quick: bool = False) -> dict:
     import torch
 
     torch.set_num_threads(1)
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     results = run(quick=quick)
     print(format_table(results))
     if json_path:

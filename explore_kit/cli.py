@@ -51,11 +51,13 @@ def _check_recording_path(path):
     return check_recording_path(path)
 
 
-def _recorder(path, **properties):
+def _recorder(path, blueprint="default", **properties):
+    """A Recorder for `path` whose properties say what made it (kit version and the rest)."""
     from . import __version__
     from .recording import Recorder
 
-    return Recorder(path, properties={"kit_version": __version__, **properties})
+    return Recorder(path, properties={"kit_version": __version__, **properties},
+                    blueprint=blueprint)
 
 
 def _cmd_train(args) -> int:
@@ -117,13 +119,13 @@ def _cmd_reproduce(args) -> int:
 
     config = _config(args.quick, args.episodes)
     rrd = _check_recording_path(args.rrd) if args.rrd else None
-    factory = None
-    if not args.no_rrd:
-        from pathlib import Path
 
-        def factory(path, _rrd=rrd):
-            return _recorder(_rrd or path, map="map2", reward="both", seed=args.seeds[0],
-                             config=config.to_dict(), blueprint="side_by_side")
+    def side_by_side_recorder(path):
+        """The Map-2 test of both policies, one recording, curiosity and extrinsic side by side."""
+        return _recorder(rrd or path, blueprint="side_by_side", map="map2", reward="both",
+                         seed=args.seeds[0], config=config.to_dict())
+
+    factory = None if args.no_rrd else side_by_side_recorder
     summary = reproduce(args.out, seeds=args.seeds, config=config, jobs=args.jobs,
                         overwrite=args.overwrite, resume=args.resume, recorder_factory=factory)
     print()

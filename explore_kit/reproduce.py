@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import TrainConfig, paper
-from .train import BEST_FILE, REWARDS, evaluate, prepare_out_dir, random_policy_baseline, read_log, train
+from .train import BEST_FILE, REWARDS, evaluate, random_policy_baseline, read_log, train
 
 # Sec. IV-B: the longest training episode and the longest and shortest test episode.
 PAPER_NUMBERS = {

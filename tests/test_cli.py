@@ -46,3 +46,16 @@ def test_existing_run_and_bad_recording_path_are_refused_before_training(tmp_pat
     code, out = run(["train", "--quick", "--episodes", "2", "--out", str(fresh),
                      "--rrd", str(tmp_path / "no" / "such" / "dir" / "x.rrd")], capsys)
     assert code != 0 and not fresh.exists()  # refused before any training
+
+
+def test_reproduce_records_both_policies_with_the_side_by_side_layout(tmp_path, capsys):
+    from explore_kit.recording import recording_properties, roots_in
+
+    out = tmp_path / "rep"
+    code, printed = run(["reproduce", "--quick", "--seeds", "0", "--episodes", "2", "--jobs", "1",
+                         "--out", str(out)], capsys)
+    assert code == 0 and "rerun " in printed.out
+    rrd = out / "test_map2.rrd"
+    assert {"curiosity", "extrinsic"} <= set(roots_in(rrd))
+    properties = recording_properties(rrd)
+    assert properties["reward"] == "both" and "blueprint" not in properties  # a layout, not a property

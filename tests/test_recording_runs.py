@@ -3,7 +3,6 @@
 import subprocess
 from dataclasses import replace
 
-import pytest
 
 from explore_kit.config import EnvConfig, quick
 from explore_kit.recording import Recorder, read_recording, recording_properties, roots_in

@@ -1,0 +1,162 @@
+"""intervals: known cases, the properties an interval must have, and agreement with rliable."""
+
+import numpy as np
+import pytest
+
+from explore_kit import intervals as iv
+
+
+def gamma_scores(seed, shape, scale=5.0):
+    """Skewed positive scores like explored areas [m²]."""
+    return np.random.default_rng(seed).gamma(2.0, scale, size=shape)
+
+
+# --- known cases ------------------------------------------------------------------------------
+
+
+def test_iqm_of_one_to_eight_is_the_mean_of_three_to_six():
+    assert iv.iqm(np.arange(1, 9)) == 4.5
+    assert iv.iqm(np.arange(1, 9).reshape(4, 2)) == 4.5  # runs and tasks are pooled
+
+
+def test_iqm_ignores_the_outer_quarters():
+    assert iv.iqm([0, 1, 1, 1000]) == 1.0
+
+
+def test_probability_of_improvement_known_cases():
+    low, high = np.zeros((10, 2)), np.ones((12, 2))
+    assert iv.improvement_probability(high, low) == 1.0
+    assert iv.improvement_probability(low, high) == 0.0
+    same = gamma_scores(0, (10, 3))
+    assert iv.improvement_probability(same, same) == 0.5
+    # Per task P(X > Y) + 0.5 P(X = Y), then the mean over tasks: 3/4 and 1/2 -> 5/8.
+    x = np.array([[2.0, 1.0], [3.0, 1.0]])
+    y = np.array([[1.0, 1.0], [2.5, 1.0]])
+    assert iv.improvement_probability(x, y) == pytest.approx(0.625)
+
+
+def test_probability_of_improvement_interval_of_separated_samples_is_one():
+    assert iv.probability_of_improvement(np.full((8, 1), 5.0), np.zeros((9, 1)), reps=200) == (
+        1.0, 1.0, 1.0)
+
+
+def test_decided_means_the_interval_excludes_zero():
+    assert iv.decided(0.1, 2.0) and iv.decided(-2.0, -0.1)
+    assert not iv.decided(-0.1, 2.0) and not iv.decided(0.0, 1.0)
+
+
+# --- properties of the intervals -------------------------------------------------------------
+
+
+def test_mean_ci_contains_the_mean_and_narrows_with_more_data():
+    few = gamma_scores(1, 10)
+    many = gamma_scores(1, 400)
+    mean, low, high = iv.mean_ci(few)
+    assert low < mean < high and mean == pytest.approx(few.mean())
+    _, low_many, high_many = iv.mean_ci(many)
+    assert high_many - low_many < 0.5 * (high - low)
+
+
+def test_mean_ci_is_deterministic_with_a_seed_and_varies_without_the_same_seed():
+    values = gamma_scores(2, 30)
+    assert iv.mean_ci(values, seed=3) == iv.mean_ci(values, seed=3)
+    assert iv.mean_ci(values, seed=3) != iv.mean_ci(values, seed=4)
+
+
+def test_mean_ci_of_curves_gives_one_interval_per_step_inside_the_data():
+    curves = np.cumsum(gamma_scores(3, (20, 50), scale=0.1), axis=1)
+    mean, low, high = iv.mean_ci(curves, n_boot=1000)
+    assert mean.shape == low.shape == high.shape == (50,)
+    assert np.all(low <= mean) and np.all(mean <= high)
+    assert np.all(low >= curves.min(axis=0)) and np.all(high <= curves.max(axis=0))
+    # Each column's interval is that column's own interval, rows resampled together.
+    column = iv.mean_ci(curves[:, 10], n_boot=1000)
+    assert column[1] == pytest.approx(low[10]) and column[2] == pytest.approx(high[10])
+
+
+def test_mean_ci_of_one_value_is_that_value_and_bad_input_is_refused():
+    assert iv.mean_ci([3.0]) == (3.0, 3.0, 3.0)
+    with pytest.raises(ValueError, match="empty"):
+        iv.mean_ci([])
+    with pytest.raises(ValueError, match="NaN"):
+        iv.mean_ci([1.0, np.nan])
+    with pytest.raises(ValueError, match="confidence"):
+        iv.mean_ci([1.0, 2.0], confidence=95)
+
+
+def test_stratified_bootstrap_contains_the_point_narrows_and_is_deterministic():
+    few, many = gamma_scores(4, (10, 3)), gamma_scores(4, (200, 3))
+    point, low, high = iv.stratified_bootstrap_ci(few, reps=500)
+    assert low < point < high
+    _, low_many, high_many = iv.stratified_bootstrap_ci(many, reps=500)
+    assert high_many - low_many < 0.5 * (high - low)
+    assert iv.stratified_bootstrap_ci(few, reps=500, seed=7) == iv.stratified_bootstrap_ci(
+        few, reps=500, seed=7)
+
+
+def test_stratified_resample_keeps_every_task_in_its_column():
+    scores = np.array([[1.0, 10.0], [2.0, 20.0], [3.0, 30.0]])
+    resample = iv.stratified_resample(scores, np.random.default_rng(0))
+    assert set(resample[:, 0]) <= {1.0, 2.0, 3.0} and set(resample[:, 1]) <= {10.0, 20.0, 30.0}
+
+
+def test_difference_ci_paired_is_narrower_when_starts_matter():
+    rng = np.random.default_rng(5)
+    start_effect = rng.gamma(2.0, 10.0, size=50)  # some starts are easy for every policy
+    x = start_effect + 2.0 + rng.normal(0, 0.5, 50)
+    y = start_effect + rng.normal(0, 0.5, 50)
+    diff, low, high = iv.difference_ci(x, y, paired=True)
+    diff_u, low_u, high_u = iv.difference_ci(x, y, paired=False)
+    assert diff == pytest.approx(diff_u) == pytest.approx(x.mean() - y.mean())
+    assert low < diff < high and low_u < diff_u < high_u
+    assert iv.decided(low, high) and not iv.decided(low_u, high_u)
+    assert high - low < 0.2 * (high_u - low_u)
+    with pytest.raises(ValueError, match="paired"):
+        iv.difference_ci(x, y[:10], paired=True)
+
+
+# --- agreement with rliable ------------------------------------------------------------------
+# Tolerance: the two bootstraps draw different resamples, so their interval ends differ by
+# Monte Carlo noise only. With the reps below that noise is about 1 % of the interval's
+# width; the tests allow each end to differ by 5 % of the point estimate (IQM) or by
+# 0.02 (probability of improvement, a number in [0, 1]).
+
+
+def test_iqm_and_its_stratified_interval_match_rliable():
+    rly = pytest.importorskip("rliable.library")
+    metrics = pytest.importorskip("rliable.metrics")
+    scores = gamma_scores(6, (30, 3))
+    assert iv.iqm(scores) == pytest.approx(metrics.aggregate_iqm(scores), rel=1e-12)
+    point, low, high = iv.stratified_bootstrap_ci(scores, iv.iqm, reps=5000)
+    np.random.seed(0)  # rliable's StratifiedBootstrap draws from numpy's global state
+    points, intervals = rly.get_interval_estimates(
+        {"x": scores}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=5000)
+    assert point == pytest.approx(points["x"][0], rel=1e-12)
+    assert low == pytest.approx(intervals["x"][0, 0], rel=0.05)
+    assert high == pytest.approx(intervals["x"][1, 0], rel=0.05)
+
+
+def test_probability_of_improvement_and_its_interval_match_rliable():
+    rly = pytest.importorskip("rliable.library")
+    metrics = pytest.importorskip("rliable.metrics")
+    x, y = gamma_scores(7, (20, 2)), gamma_scores(8, (15, 2), scale=4.0)
+    y[:3, 1] = x[:3, 1]  # some ties
+    assert iv.improvement_probability(x, y) == pytest.approx(
+        metrics.probability_of_improvement(x, y), abs=1e-12)
+    point, low, high = iv.probability_of_improvement(x, y, reps=2000)
+    np.random.seed(0)
+    points, intervals = rly.get_interval_estimates(
+        {"x": [x, y]}, lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
+        reps=2000)
+    assert point == pytest.approx(points["x"][0], abs=1e-12)
+    assert low == pytest.approx(intervals["x"][0, 0], abs=0.02)
+    assert high == pytest.approx(intervals["x"][1, 0], abs=0.02)
+
+
+def test_mean_ci_matches_scipy_percentile_bootstrap():
+    stats = pytest.importorskip("scipy.stats")
+    values = gamma_scores(9, 50)
+    _, low, high = iv.mean_ci(values, n_boot=5000)
+    ref = stats.bootstrap((values,), np.mean, n_resamples=5000, method="percentile",
+                          random_state=0).confidence_interval
+    assert low == pytest.approx(ref.low, rel=0.05) and high == pytest.approx(ref.high, rel=0.05)

@@ -11,15 +11,24 @@ They see what the robot sees, the scan and its own pose, never the true map.
 - `SpinPolicy`: always turn left. Under Eq. 8 alone it is optimal (it never collides), and it
   explores only what it sees from where it stands.
 - `ReflexPolicy`: drive forward while the front beams are clear, else turn to the roomier side.
+- `WallFollowerPolicy`: keep a wall on the right (or left) at a set distance.
+- `FrontierPolicy`: frontier exploration after Yamauchi (1997): its own occupancy grid, the
+  nearest frontier, a path to it, and a safety veto from the scan and its map
+  (see `explore_kit.frontier`).
+
+`make_baseline(name)` builds one by its name, a key of `BASELINES`.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import torch
 
 from .config import EnvConfig
-from .sim import FORWARD, LEFT, RIGHT
+from .frontier import ExplorationGrid, Footprint, frontier_cells, plan_to_frontier, predict_poses
+from .sim import FORWARD, LEFT, RIGHT, beam_angles_rad
 
 
 class Policy:
@@ -90,3 +99,246 @@ class ReflexPolicy(Policy):
             return FORWARD
         # Beams run from the right (index 0) to the left (index n-1).
         return LEFT if obs[self.half:].mean() > obs[:self.half].mean() else RIGHT
+
+
+def scan_points(obs: np.ndarray, config: EnvConfig, within_m: float = 5.0) -> np.ndarray:
+    """The scan's hits (n, 2) [m] in the robot's frame (x ahead, y left), the nearer than
+    `within_m`; beams that hit nothing are left out."""
+    dist = np.asarray(obs, dtype=np.float64) * config.max_range_m
+    keep = (obs < 1.0) & (dist < within_m)
+    angles = beam_angles_rad(config)[keep]
+    return np.stack([dist[keep] * np.cos(angles), dist[keep] * np.sin(angles)], axis=1)
+
+
+class WallFollowerPolicy(Policy):
+    """A right-hand wall follower (left-hand with `side="left"`), from the scan alone.
+
+    Turn away from the wall when something is ahead within `front_m` [m] or the wall is
+    nearer than `near_m` [m]; turn towards it when it is farther than `far_m` [m] (or gone);
+    else drive forward. Distances are taken from the scan's hits in the robot's frame: ahead
+    is the strip as wide as the body, the side is the half-plane beside it.
+    """
+
+    name = "wall"
+
+    def __init__(self, config: EnvConfig | None = None, side: str = "right",
+                 near_m: float = 0.45, far_m: float = 0.75, front_m: float = 0.75):
+        if side not in ("right", "left"):
+            raise ValueError(f"side must be 'right' or 'left', got {side!r}.")
+        self.config = config if config is not None else EnvConfig()
+        self.sign = -1.0 if side == "right" else 1.0  # the wall's side, as the sign of y
+        self.toward, self.away = (RIGHT, LEFT) if side == "right" else (LEFT, RIGHT)
+        self.near, self.far, self.front = near_m, far_m, front_m
+        self.half_width = Footprint.from_urdf(self.config.robot_urdf).half_width_m + 0.1
+
+    def act(self, obs, pose) -> int:
+        pts = scan_points(obs, self.config)
+        ahead = pts[np.abs(pts[:, 1]) < self.half_width, 0]
+        beside = pts[(pts[:, 1] * self.sign > 0) & (pts[:, 0] < self.far), 1] * self.sign
+        if ahead.size and ahead.min() < self.front:
+            return self.away
+        wall = beside.min() if beside.size else math.inf
+        if wall < self.near:
+            return self.away
+        if wall > self.far:
+            return self.toward
+        return FORWARD
+
+
+def wrap_angle(a: float) -> float:
+    """An angle [rad] wrapped into [-pi, pi)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class FrontierPolicy(Policy):
+    """Frontier exploration (Yamauchi 1997) with the robot's three actions.
+
+    Every step: add the scan to its own grid (`ExplorationGrid`); replan if the goal was
+    reached, has become known, or `replan_every` steps have passed (`plan_to_frontier`: the
+    nearest frontier by path cost, on the known grid kept clear of walls by the body); steer
+    towards a point `lookahead_m` [m] along the path (turn until the heading is within
+    `aligned_deg`, drive while it is within `off_course_deg`); and veto any action that would
+    put the body into a wall within the next steps, by the scan and the grid's walls.
+    """
+
+    name = "frontier"
+
+    def __init__(self, config: EnvConfig | None = None, resolution_m: float = 0.1,
+                 replan_every: int = 10, lookahead_m: float = 0.5, aligned_deg: float = 10.0,
+                 off_course_deg: float = 25.0, reached_m: float = 0.25, margin_m: float = 0.05,
+                 patience: int = 40, ahead_steps: int = 8, turn_steps: int = 12):
+        self.config = config if config is not None else EnvConfig()
+        self.footprint = Footprint.from_urdf(self.config.robot_urdf)
+        self.grid = ExplorationGrid(self.config, resolution_m)
+        self.replan_every, self.lookahead = replan_every, lookahead_m
+        self.aligned, self.off_course = math.radians(aligned_deg), math.radians(off_course_deg)
+        self.reached, self.margin, self.patience = reached_m, margin_m, patience
+        self.ahead_steps, self.turn_steps = ahead_steps, turn_steps
+        self.reset(0)
+
+    def reset(self, seed: int) -> None:
+        self.grid.reset()
+        self.plan = None          # the current Plan, or None
+        self.goal = None          # its goal (x, y) [m]
+        self.look = None          # a point beyond the goal, into the unknown (x, y) [m]
+        self.since_plan = 0       # steps since the last plan
+        self.banned = []          # goals (x, y) [m] given up on
+        self.turning = None       # LEFT or RIGHT while a turn is under way
+        self.toward = LEFT        # the turn towards the aim point
+        self.last_action = FORWARD
+        self.vetoed = False       # did the safety veto the wanted action last step?
+        self.best_gap, self.stalled = math.inf, 0
+
+    # --- one step ------------------------------------------------------------------------
+
+    def act(self, obs, pose) -> int:
+        self.grid.update(pose, obs)
+        centre = self.footprint.axle_centre(pose)
+        self.since_plan += 1
+        if self._replan_due(centre, pose):
+            self._replan(centre)
+        wanted = self._steer(pose, centre)
+        action = self._safe(wanted, obs, pose)
+        self.turning = action if action != FORWARD else None
+        self.last_action = action
+        return action
+
+    def _replan_due(self, centre, pose) -> bool:
+        if self.plan is None or self.since_plan >= self.replan_every:
+            return True
+        if not self._still_frontier():
+            return True  # the goal has been seen
+        gap = math.dist(centre, self.goal)
+        if gap < self.best_gap - 0.1:
+            self.best_gap, self.stalled = gap, 0
+        else:
+            self.stalled += 1
+        facing = abs(self._bearing(pose, centre, self.look)) < self.off_course
+        if (gap < self.reached and facing) or self.stalled > self.patience:
+            self.banned.append(self.goal)  # reached, or no nearer for long: not to be seen
+            return True
+        return False
+
+    def _still_frontier(self) -> bool:
+        row, col = self.grid.cell_of(*self.goal)
+        window = self.grid.state[max(row - 1, 0):row + 2, max(col - 1, 0):col + 2]
+        return bool(frontier_cells(window).any())
+
+    def _replan(self, centre) -> None:
+        old_goal = self.goal
+        self.plan = plan_to_frontier(self.grid, centre, self.footprint, banned=self.banned)
+        self.since_plan, self.turning = 0, None
+        if self.plan is None:
+            self.goal = self.look = None
+            return
+        self.goal = tuple(self.plan.path_m[-1])
+        self.look = self._into_unknown(self.goal)
+        if old_goal is None or math.dist(old_goal, self.goal) > 0.5:
+            self.best_gap, self.stalled = math.inf, 0  # a new goal: a new watch on progress
+
+    def _into_unknown(self, goal) -> tuple[float, float]:
+        """A point 1 m from the goal towards the unknown cells around it."""
+        row, col = (int(v) for v in self.grid.cell_of(*goal))
+        k = round(1.0 / self.grid.resolution_m)
+        r0, c0 = max(row - k, 0), max(col - k, 0)
+        rows, cols = np.nonzero(self.grid.state[r0:row + k + 1, c0:col + k + 1] < 0)
+        dx, dy = (cols + c0 - col).mean(), (rows + r0 - row).mean()
+        norm = math.hypot(dx, dy) or 1.0
+        return goal[0] + dx / norm, goal[1] + dy / norm
+
+    # --- steering ------------------------------------------------------------------------
+
+    @staticmethod
+    def _bearing(pose, centre, point) -> float:
+        """Angle [rad] from the heading to `point`, as seen from the axle centre."""
+        return wrap_angle(math.atan2(point[1] - centre[1], point[0] - centre[0]) - pose[2])
+
+    def _aim(self, centre) -> tuple[float, float]:
+        """The path point `lookahead_m` beyond the path cell nearest the robot, or the
+        point into the unknown once the goal is that close."""
+        path = self.plan.path_m
+        nearest = int(np.argmin(np.hypot(*(path - centre).T)))
+        ahead = np.flatnonzero(np.hypot(*(path[nearest:] - centre).T) >= self.lookahead)
+        if len(ahead) == 0:
+            return self.look
+        return tuple(path[nearest + ahead[0]])
+
+    def _steer(self, pose, centre) -> int:
+        if self.plan is None:
+            return LEFT  # nothing to go to: look around
+        error = self._bearing(pose, centre, self._aim(centre))
+        self.toward = LEFT if error > 0 else RIGHT
+        if self.turning is not None and abs(error) > self.aligned:
+            return self.turning  # finish the turn under way (the lag adds about a step)
+        return self.toward if abs(error) > self.off_course else FORWARD
+
+    # --- safety --------------------------------------------------------------------------
+
+    def _safe(self, wanted: int, obs, pose) -> int:
+        """`wanted` if the body stays clear of every wall point for the next steps, else
+        the best action that does; if none does, the one that touches latest."""
+        x, y, heading = pose
+        body = scan_points(obs, self.config, within_m=1.2)
+        c, s = math.cos(heading), math.sin(heading)
+        scan = np.stack([x + c * body[:, 0] - s * body[:, 1], y + s * body[:, 0] + c * body[:, 1]], 1)
+        walls = self.grid.occupied_points(x, y, 1.2)
+        turn = self.toward if wanted == FORWARD else wanted
+        if self.vetoed and self.last_action != FORWARD:
+            # Both pivots move the body forward, so turning back and forth creeps into the
+            # wall: once the veto has turned one way, keep turning that way while it is safe.
+            turn = self.last_action
+        other = RIGHT if turn == LEFT else LEFT
+        order = (FORWARD, turn, other) if wanted == FORWARD else (turn, other, FORWARD)
+        first_hits = []
+        for action in order:
+            hit = self._first_hit(pose, action, scan, walls)
+            if hit is None:
+                break
+            first_hits.append(hit)
+        else:
+            action = order[int(np.argmax(first_hits))]
+        self.vetoed = action != wanted
+        return action
+
+    def _first_hit(self, pose, action, scan, walls) -> int | None:
+        """Step at which `action` would touch a wall point, or None if it is safe.
+
+        The robot is still carrying out its last action for about a step (the lag), so that
+        step comes first. Safe means: clear for two steps, and from there the robot can go
+        on clear in some way: keep the action, drive `ahead_steps` forward, or turn
+        `turn_steps` either way. So a turn or a drive never ends where nothing is possible.
+        """
+        steps = [self.last_action] + [action] * 2
+        poses = predict_poses(pose, steps, self.footprint, self.config)
+        hit = self._hits(poses, scan, walls)
+        if hit.any():
+            return int(np.argmax(hit))
+        for then in (action, FORWARD, LEFT, RIGHT):
+            n = self.ahead_steps if then == FORWARD else self.turn_steps
+            onward = predict_poses(poses[-1], [action] + [then] * n, self.footprint, self.config)
+            if not self._hits(onward, scan, walls).any():
+                return None
+        return len(steps)
+
+    def _hits(self, poses, scan, walls) -> np.ndarray:
+        cell = self.grid.resolution_m / 2  # a wall cell's centre may be half a cell off
+        return (self.footprint.hits(poses, scan, self.margin)
+                | self.footprint.hits(poses, walls, self.margin + cell))
+
+
+BASELINES = {
+    "random": RandomPolicy,
+    "spin": SpinPolicy,
+    "reflex": ReflexPolicy,
+    "wall": WallFollowerPolicy,
+    "frontier": FrontierPolicy,
+}
+"""The baselines by name; `make_baseline` builds one."""
+
+
+def make_baseline(name: str, config: EnvConfig | None = None) -> Policy:
+    """A new baseline policy by its name (a key of `BASELINES`), for the env's `config`."""
+    if name not in BASELINES:
+        raise ValueError(f"Unknown baseline {name!r}: use one of {', '.join(map(repr, BASELINES))}.")
+    cls = BASELINES[name]
+    return cls(config) if cls in (ReflexPolicy, WallFollowerPolicy, FrontierPolicy) else cls()

@@ -3,6 +3,8 @@
 Fig. 1 and 3 draw the maps, Fig. 2 and 4 the diagrams, Fig. 5 to 7 the curves from the
 per-episode logs that `train` and `evaluate` write. Curves are means over seeds with the
 spread (min to max over seeds) shaded, smoothed by a moving average of `window` episodes.
+`coverage_curves` and `explored_bars` draw the evaluation: explored area [m²] with its
+bootstrap interval (`intervals`) beside the coverage bound (`reachable.coverage_bound`).
 """
 
 from __future__ import annotations
@@ -206,3 +208,88 @@ def save_all(out_dir, figure_dir=None, window: int = 20) -> list[Path]:
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+# --- evaluation figures: explored area with intervals and the coverage bound ----------------
+
+
+def _policy_color(policy: str, index: int) -> str:
+    """The paper's colour for a learned policy named after its reward, else the default cycle."""
+    for reward, color in COLORS.items():
+        if reward in policy:
+            return color
+    return f"C{(index + 2) % 10}"  # C0 and C1 are the two learned policies' blue and orange
+
+
+def _bound_line(ax, bound_m2: float | None) -> None:
+    """A dashed horizontal line at the coverage bound [m²] (see reachable.coverage_bound)."""
+    if bound_m2 is not None:
+        ax.axhline(bound_m2, color="0.3", ls="--", lw=1.2,
+                   label=f"bound: {bound_m2:.1f} m² visible from reachable cells")
+
+
+def coverage_curves(curves_by_policy: dict, bound_m2: float | None = None, title=None, ax=None,
+                    confidence: float = 0.95, n_boot: int = 2000, seed: int = 0):
+    """Mean explored area [m²] against episode step, one line per policy with its interval band.
+
+    `curves_by_policy` maps a policy name to its coverage curves, an array (episodes,
+    steps + 1) of explored m² after each step (`EpisodeResult.curve_m2`, stacked); the band
+    is the `confidence` percentile bootstrap interval over episodes (`intervals.mean_ci`).
+    A value may instead be a precomputed (mean, low, high) triple of (steps + 1,) arrays.
+    `bound_m2` draws the coverage bound as a dashed line. Returns the Figure.
+    """
+    from .intervals import mean_ci
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 3.8))
+    for i, (policy, curves) in enumerate(curves_by_policy.items()):
+        if isinstance(curves, tuple):
+            mean, low, high = (np.asarray(c, dtype=float) for c in curves)
+            label = policy
+        else:
+            curves = np.atleast_2d(np.asarray(curves, dtype=float))
+            mean, low, high = mean_ci(curves, confidence, n_boot, seed)
+            label = f"{policy} (n={len(curves)})"
+        steps = np.arange(len(mean))
+        color = _policy_color(policy, i)
+        ax.plot(steps, mean, color=color, label=label)
+        ax.fill_between(steps, low, high, color=color, alpha=0.2, lw=0)
+    _bound_line(ax, bound_m2)
+    ax.set_xlabel("step")
+    ax.set_ylabel("explored area [m²]")
+    ax.set_ylim(bottom=0)
+    ax.set_title(title or f"Explored area, mean with {confidence:.0%} interval over episodes")
+    ax.legend(loc="best", fontsize=8)
+    ax.figure.tight_layout()
+    return ax.figure
+
+
+def explored_bars(rows: list, map_name: str, bound_m2: float | None = None, ax=None):
+    """Mean explored area [m²] per policy on one map, a bar each with its interval as error bar.
+
+    `rows` are compare.json rows: {"map", "policy", "episodes", "explored_m2_mean",
+    "explored_m2_ci_low", "explored_m2_ci_high", ...}; only those of `map_name` are drawn, in
+    their order. `bound_m2` draws the coverage bound as a dashed line. Returns the Figure.
+    """
+    mine = [r for r in rows if r["map"] == map_name]
+    if not mine:
+        raise ValueError(f"No rows for map '{map_name}': the rows hold "
+                         f"{sorted({r['map'] for r in rows})}.")
+    if ax is None:
+        _, ax = plt.subplots(figsize=(1.2 * len(mine) + 2.5, 3.8))
+    means = np.array([r["explored_m2_mean"] for r in mine])
+    errors = np.array([[m - r["explored_m2_ci_low"] for m, r in zip(means, mine)],
+                       [r["explored_m2_ci_high"] - m for m, r in zip(means, mine)]])
+    x = np.arange(len(mine))
+    ax.bar(x, means, yerr=errors, capsize=4,
+           color=[_policy_color(r["policy"], i) for i, r in enumerate(mine)])
+    ax.set_xticks(x, [f"{r['policy']}\n(n={r['episodes']})" for r in mine])
+    _bound_line(ax, bound_m2)
+    ax.set_ylabel("explored area [m²]")
+    ax.set_title(f"Explored area on {map_name}: mean and interval over episodes")
+    if bound_m2 is not None:
+        top = max(bound_m2, float(np.max(means + errors[1])))
+        ax.set_ylim(0, 1.15 * top)  # room for the legend above the bound line
+        ax.legend(loc="upper left", fontsize=8)
+    ax.figure.tight_layout()
+    return ax.figure

@@ -53,7 +53,8 @@ def _as_runs_by_tasks(scores, name: str = "scores") -> np.ndarray:
     if array.ndim == 1:
         array = array[:, None]
     if array.ndim != 2 or array.shape[0] == 0 or array.shape[1] == 0:
-        raise ValueError(f"{name} must be a non-empty (runs, tasks) array, got shape {array.shape}.")
+        raise ValueError(f"{name} must be a non-empty (runs, tasks) array, "
+                         f"got shape {array.shape}.")
     if not np.isfinite(array).all():
         raise ValueError(f"{name} holds NaN or infinity.")
     return array

@@ -117,11 +117,15 @@ def clearance_lattice(occ_map: OccupancyMap, lattice_m: float = LATTICE_M,
 
 
 def lattice_index(occ_map: OccupancyMap, points_m, f: int):
-    """(row, col) on the f-times-finer lattice of world points (n, >=2) [m]; ValueError if outside."""
+    """(row, col) on the f-times-finer lattice of world points (n, >=2) [m].
+
+    ValueError if a point lies outside the map.
+    """
     points = np.atleast_2d(np.asarray(points_m, dtype=np.float64))
     step = occ_map.resolution_m / f
     col = np.floor((points[:, 0] - occ_map.origin_m[0]) / step).astype(np.int64)
-    row = occ_map.shape[0] * f - 1 - np.floor((points[:, 1] - occ_map.origin_m[1]) / step).astype(np.int64)
+    row_up = np.floor((points[:, 1] - occ_map.origin_m[1]) / step).astype(np.int64)
+    row = occ_map.shape[0] * f - 1 - row_up  # row 0 is the top
     inside = (row >= 0) & (row < occ_map.shape[0] * f) & (col >= 0) & (col < occ_map.shape[1] * f)
     if not inside.all():
         bad = int(np.flatnonzero(~inside)[0])
@@ -174,7 +178,8 @@ def reach_lattice(occ_map: OccupancyMap, starts, lattice_m: float = LATTICE_M):
     key = (map_fingerprint(occ_map), points.tobytes(), float(lattice_m))
     if key not in _REACH_CACHE:
         f = lattice_factor(occ_map, lattice_m)
-        values = widest_path(clearance_lattice(occ_map, lattice_m), lattice_index(occ_map, points, f))
+        seeds = lattice_index(occ_map, points, f)
+        values = widest_path(clearance_lattice(occ_map, lattice_m), seeds)
         if len(_REACH_CACHE) >= 16:
             _REACH_CACHE.pop(next(iter(_REACH_CACHE)))
         _REACH_CACHE[key] = (values, f)
@@ -417,9 +422,9 @@ def coverage_bound(map_name, config: EnvConfig | None = None) -> dict:
     visible_frac: visible_m2 / free_m2; visible_turning_m2_mean and _min: over the start
     set, the area visible from the part reachable from that start with room to turn
     (0.295 m), what a policy that never squeezes through a passage narrower than 0.59 m
-    could see (on map2 the two halves meet only through 0.5 m gaps); narrow_passages: {"unreached_free_m2": free area no
-    part of the robot's core reaches, "unreached_regions": `unreachable_regions`,
-    "tight_spots": `tight_spots` (narrower than 0.59 m)}.
+    could see (on map2 the two halves meet only through 0.5 m gaps);
+    narrow_passages: {"unreached_free_m2": free area no part of the robot's core reaches,
+    "unreached_regions": `unreachable_regions`, "tight_spots": `tight_spots`}.
     Cached per map and config in this process; a copy is returned.
     """
     config = config if config is not None else EnvConfig()

@@ -137,6 +137,7 @@ def test_coverage_bound_of_map1_is_bounded_by_the_free_area_and_cached():
     assert bound["reachable_m2"] <= bound["visible_m2"] <= bound["free_m2"]
     assert bound["free_m2"] == pytest.approx(73.4375)
     assert bound["visible_frac"] == pytest.approx(bound["visible_m2"] / bound["free_m2"], abs=1e-3)
-    assert bound["visible_turning_m2_min"] <= bound["visible_turning_m2_mean"] <= bound["visible_m2"]
+    turning = bound["visible_turning_m2_min"], bound["visible_turning_m2_mean"]
+    assert turning[0] <= turning[1] <= bound["visible_m2"]
     bound["narrow_passages"]["tight_spots"].clear()  # a copy: the cache is untouched
     assert rc.coverage_bound("map1")["narrow_passages"]["tight_spots"]

@@ -127,7 +127,8 @@ def _cmd_reproduce(args) -> int:
 
     factory = None if args.no_rrd else side_by_side_recorder
     summary = reproduce(args.out, seeds=args.seeds, config=config, jobs=args.jobs,
-                        overwrite=args.overwrite, resume=args.resume, recorder_factory=factory)
+                        overwrite=args.overwrite, resume=args.resume, recorder_factory=factory,
+                        maps=args.maps, baselines=args.baselines)
     print()
     print(summary_table(summary))
     wall = summary["wall_s"]
@@ -139,13 +140,22 @@ def _cmd_reproduce(args) -> int:
 
 
 def _seeds(text: str) -> list[int]:
+    """'0,1,2' or '0-9' (both ends included) -> a list of seeds."""
     try:
-        seeds = [int(s) for s in text.split(",") if s.strip()]
+        seeds = []
+        for part in (p.strip() for p in text.split(",") if p.strip()):
+            first, _, last = part.partition("-")
+            seeds += list(range(int(first), int(last) + 1)) if last else [int(first)]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seeds like 0,1,2, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected seeds like 0,1,2 or 0-9, got {text!r}") from None
     if not seeds:
         raise argparse.ArgumentTypeError("give at least one seed")
     return seeds
+
+
+def _names(text: str) -> list[str]:
+    """'a,b,c' -> ['a', 'b', 'c']; 'none' -> []."""
+    return [] if text.strip() == "none" else [t.strip() for t in text.split(",") if t.strip()]
 
 
 def _cmd_baseline(args) -> int:
@@ -164,6 +174,10 @@ def _cmd_baseline(args) -> int:
           f"steps mean {steps.mean():.1f} (median {np.median(steps):.1f}, max {steps.max()}), "
           f"explored {area.mean():.1f} m² = {100 * np.mean([r['coverage'] for r in rows]):.1f} %")
     return 0
+
+
+TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")  # reproduce.TEST_MAPS, without importing torch
+BASELINE_NAMES = ("random", "spin", "reflex", "wall", "frontier")  # reproduce.BASELINE_NAMES
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -210,6 +224,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--resume", action="store_true")
     rep.add_argument("--rrd", metavar="PATH", help="where to write the Map-2 test recording")
     rep.add_argument("--no-rrd", action="store_true", help="write no recording")
+    rep.add_argument("--maps", type=_names, default=list(TEST_MAPS),
+                     help=f"test maps (default: {','.join(TEST_MAPS)})")
+    rep.add_argument("--baselines", type=_names, default=list(BASELINE_NAMES),
+                     help=f"baselines tested beside the learned policies, or 'none' "
+                          f"(default: {','.join(BASELINE_NAMES)})")
     rep.set_defaults(func=_cmd_reproduce)
 
     base = sub.add_parser("baseline", help="a random policy's episode steps and explored area")

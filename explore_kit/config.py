@@ -100,8 +100,20 @@ class TrainConfig:
 
     episodes: int = 1000
     """Training episodes on Map-1 (Table I)."""
-    eval_episodes: int = 10
-    """Test episodes of each best policy on Map-2 (not in the paper)."""
+    eval_episodes: int = 50
+    """Test episodes of each policy on each test map: one from each of the first this many
+    poses of the map's fixed start set, maps/NAME.starts.csv (not in the paper)."""
+    selection: str = "validation"
+    """Which weights become best.pt: "validation" (the greedy policy with the most explored
+    area on the map's validation starts, checked every `validation_every` episodes; the
+    paper's pick is kept too, as best_paper.pt) or "paper" (the training episode with the
+    most steps, as Sec. IV-B; not in the paper: the paper's pick is a lucky epsilon-greedy
+    episode, whose weights run greedily explore far less)."""
+    validation_every: int = 25
+    """Episodes between two validation checks (selection "validation")."""
+    validation_starts: int = 10
+    """Validation episodes per check: the first this many poses of the training map's
+    validation start set (maps/map1.validation.csv)."""
     random_start: bool = True
     """Start every training and test episode at a random free pose drawn from the run's seed,
     not at the map's `start` (not in the paper: with one start, deterministic physics and a
@@ -125,6 +137,8 @@ def quick() -> TrainConfig:
     return TrainConfig(
         episodes=30,
         eval_episodes=3,
+        validation_every=10,
+        validation_starts=3,
         env=EnvConfig(max_steps=150),
         agent=AgentConfig(epsilon_decay_episodes=20),
     )

@@ -240,3 +240,36 @@ def run_on_starts(policy, map_name, starts: np.ndarray, config: EnvConfig | None
 def mean_explored_m2(results: list[EpisodeResult]) -> float:
     """Mean explored area [m²] of some episodes (the validation score)."""
     return float(np.mean([r.row["explored_m2"] for r in results]))
+
+
+# --- saving results ---------------------------------------------------------------------------
+
+RESULT_COLUMNS = ("start", "steps", "collided", "explored_m2", "explored_frac",
+                  *(f"explored_m2_at_{m}" for m in MILESTONES), "free_m2")
+
+
+def map_slug(map_name) -> str:
+    """A file-name-safe name of a map: 'real/tb3_sandbox' -> 'real-tb3_sandbox'."""
+    return Path(str(map_name)).with_suffix("").as_posix().strip("/").replace("/", "-").replace(".", "_")
+
+
+def save_results(path: Path, results: list[EpisodeResult]) -> None:
+    """Write episodes as `path` (.csv, one row each) and the coverage curves beside it (.npz,
+    explored m² per step, (episodes, max_steps + 1))."""
+    from .train import CsvLog
+
+    path = Path(path)
+    log = CsvLog(path, columns=RESULT_COLUMNS)
+    for result in results:
+        log.write(result.row)
+    log.close()
+    np.savez_compressed(path.with_suffix(".npz"), curve_m2=np.stack([r.curve_m2 for r in results]))
+
+
+def load_results(path: Path) -> tuple[list[dict], np.ndarray]:
+    """The rows and curves (episodes, steps + 1) written by `save_results`."""
+    from .train import read_log
+
+    path = Path(path)
+    with np.load(path.with_suffix(".npz")) as data:
+        return read_log(path), data["curve_m2"]

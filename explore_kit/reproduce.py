@@ -1,9 +1,18 @@
-"""The paper's whole experiment: both rewards on Map-1 for each seed, each best policy on Map-2.
+"""The paper's whole experiment: both rewards on Map-1 for each seed, tested on Map-2 and the
+real maps, beside the baselines that do not learn.
 
-`reproduce(out_dir, seeds, config)` trains the runs in parallel processes (one per core),
-tests every best policy on Map-2, and writes `summary.json` and `summary.md`: training max
-steps and test max/min/mean steps and explored area, mean and spread over seeds, beside the
-numbers the paper reports.
+`reproduce(out_dir, seeds, config)` runs, in parallel processes (one per core):
+
+1. every training run (reward x seed) on Map-1; right after it, the run's two selected
+   policies (`best.pt`, chosen on the validation starts, and `best_paper.pt`, the paper's
+   longest episode) are tested from every start of each test map's fixed start set and
+   written to the run's `tests/` folder;
+2. every baseline (random, spin, reflex, wall, frontier) on the same starts, in `baselines/`.
+
+Then it writes `summary.json` and `summary.md` with both protocols: the paper's (the longest
+training episode's weights, episode steps, beside the paper's numbers) and the kit's
+(validation selection, explored area with intervals, every baseline). Each step skips what
+an earlier call finished, so a cut run goes on with --resume.
 """
 
 from __future__ import annotations
@@ -17,7 +26,18 @@ from pathlib import Path
 import numpy as np
 
 from .config import TrainConfig, paper
-from .train import BEST_FILE, REWARDS, evaluate, random_policy_baseline, read_log, train
+from .evaluation import load_start_set, map_slug, run_on_starts, save_results
+from .train import (BEST_FILE, BEST_PAPER_FILE, REWARDS, evaluate, random_policy_baseline,
+                    read_log, train)
+
+TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")
+"""Maps every policy is tested on; all test-only, nothing is tuned on them."""
+BASELINE_NAMES = ("random", "spin", "reflex", "wall", "frontier")
+SELECTION_FILES = {"validation": BEST_FILE, "paper": BEST_PAPER_FILE}
+"""Which file of a run holds the policy each selection rule picked."""
+TESTS_DIR, BASELINES_DIR, MADE_BY_FILE = "tests", "baselines", "made_by.json"
+RECORDED_EPISODES = 10
+"""Map-2 test episodes per policy in test_map2.rrd (the first starts of the fixed set)."""
 
 # Sec. IV-B: the longest training episode and the longest and shortest test episode.
 PAPER_NUMBERS = {
@@ -31,23 +51,79 @@ def run_dir(out_dir, reward: str, seed: int) -> Path:
     return Path(out_dir) / f"{reward}_seed{seed}"
 
 
+def test_file(folder, selection: str, map_name) -> Path:
+    """Where the test episodes of a run's selected policy on a map go (.csv, curves in .npz)."""
+    return Path(folder) / TESTS_DIR / f"{Path(SELECTION_FILES[selection]).stem}_{map_slug(map_name)}.csv"
+
+
+def baseline_file(out_dir, name: str, map_name) -> Path:
+    """Where the test episodes of a baseline on a map go."""
+    return Path(out_dir) / BASELINES_DIR / f"{name}_{map_slug(map_name)}.csv"
+
+
+def _done(path: Path) -> bool:
+    return path.is_file() and path.with_suffix(".npz").is_file()
+
+
+def test_run(folder, config: TrainConfig, maps=TEST_MAPS) -> None:
+    """Test both selected policies of a finished run from every start of each map's fixed
+    set (the first config.eval_episodes poses); files already written are kept."""
+    from .agent import load_policy
+    from .baselines import QPolicy
+
+    for selection, name in SELECTION_FILES.items():
+        policy = QPolicy(load_policy(Path(folder) / name), name=selection)
+        for map_name in maps:
+            path = test_file(folder, selection, map_name)
+            if _done(path):
+                continue
+            starts = load_start_set(map_name, "test", config.env)[: config.eval_episodes]
+            path.parent.mkdir(exist_ok=True)
+            save_results(path, run_on_starts(policy, map_name, starts, config.env))
+
+
+def test_baseline(out_dir, name: str, map_name, config: TrainConfig) -> Path:
+    """A baseline from every start of a map's fixed set, written to baselines/."""
+    from .baselines import make_baseline
+
+    path = baseline_file(out_dir, name, map_name)
+    if not _done(path):
+        starts = load_start_set(map_name, "test", config.env)[: config.eval_episodes]
+        path.parent.mkdir(exist_ok=True)
+        save_results(path, run_on_starts(make_baseline(name, config.env), map_name, starts, config.env))
+    return path
+
+
 def _train_one(args) -> str:
-    """One training run in its own process (picklable for a Pool); a finished run of the same
-    config is kept, an unfinished one is resumed when asked."""
-    config, reward, seed, out, position, progress, overwrite, resume = args
+    """One training run and its tests in its own process (picklable for a Pool); a finished
+    run of the same config is kept, an unfinished one is resumed when asked."""
+    config, reward, seed, out, position, progress, overwrite, resume, maps, commit = args
     out = Path(out)
     if not overwrite and (out / "log.csv").exists():
         check_same_run(out, config, reward, seed)
         if _finished(out, config):
+            test_run(out, config, maps)
             return str(out)
         if not resume:
             raise ValueError(f"Run folder '{out}' holds an unfinished run: pass --resume to "
                              f"finish it or --overwrite to start again.")
     resume = resume and (out / "checkpoint.pt").exists()
+    start = time.perf_counter()
     train(config, map="map1", reward=reward, seed=seed, out_dir=out, progress=progress,
           position=position, overwrite=overwrite, resume=resume,
           resume_command=f"explore-kit reproduce --out {out.parent} --resume")
+    train_s = time.perf_counter() - start
+    test_run(out, config, maps)
+    (out / MADE_BY_FILE).write_text(json.dumps(
+        {"commit": commit[0], "uncommitted_changes": commit[1], "train_s": train_s,
+         "train_and_test_s": time.perf_counter() - start}, indent=2) + "\n")
     return str(out)
+
+
+def _run_task(task) -> str:
+    """A pool task: ("train", args) or ("baseline", (out, name, map, config))."""
+    kind, args = task
+    return _train_one(args) if kind == "train" else str(test_baseline(*args))
 
 
 def check_same_run(out: Path, config: TrainConfig, reward: str, seed: int) -> None:
@@ -71,8 +147,10 @@ def default_jobs() -> int:
 
 def reproduce(out_dir="runs/reproduce", seeds=(0, 1, 2), config: TrainConfig | None = None,
               jobs: int | None = None, progress: bool = True, overwrite: bool = False,
-              resume: bool = False, recorder_factory=None) -> dict:
-    """Train both rewards for every seed on Map-1, test the best policies on Map-2.
+              resume: bool = False, recorder_factory=None, maps=TEST_MAPS,
+              baselines=BASELINE_NAMES) -> dict:
+    """Train both rewards for every seed on Map-1, test the selected policies and the
+    baselines on every map in `maps` from its fixed start set.
 
     Returns the summary (also written to out_dir/summary.json and summary.md).
     `recorder_factory(path) -> Recorder`, if given, records the Map-2 test of the first
@@ -88,22 +166,18 @@ def reproduce(out_dir="runs/reproduce", seeds=(0, 1, 2), config: TrainConfig | N
     commit = git_commit()  # the code that trains, read before anything runs
     jobs = jobs or default_jobs()
     # With parallel jobs each run gets its own progress-bar line.
-    tasks = [(config, reward, seed, run_dir(out, reward, seed), i if jobs > 1 else 0, progress,
-              overwrite, resume)
+    tasks = [("train", (config, reward, seed, run_dir(out, reward, seed), i if jobs > 1 else 0,
+                         progress, overwrite, resume, tuple(maps), commit))
              for i, (seed, reward) in enumerate((s, r) for s in seeds for r in REWARDS)]
+    tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
     if jobs == 1:
         for task in tasks:
-            _train_one(task)
+            _run_task(task)
     else:
         with mp.get_context("spawn").Pool(min(jobs, len(tasks))) as pool:
-            pool.map(_train_one, tasks, chunksize=1)
+            pool.map(_run_task, tasks, chunksize=1)
     train_s = time.perf_counter() - start
 
-    for seed in seeds:
-        for reward in REWARDS:
-            folder = run_dir(out, reward, seed)
-            evaluate(folder / BEST_FILE, map="map2", episodes=config.eval_episodes, seed=seed,
-                     config=config, out_dir=folder)
     if recorder_factory is not None:
         record_side_by_side(out, seeds[0], config, recorder_factory)
     summary = summarize(out, seeds, config)
@@ -174,8 +248,9 @@ def record_side_by_side(out: Path, seed: int, config: TrainConfig, recorder_fact
     path = out / "test_map2.rrd"
     recorder = recorder_factory(path)
     for reward in REWARDS:
-        evaluate(run_dir(out, reward, seed) / BEST_FILE, map="map2", episodes=config.eval_episodes,
-                 seed=seed, config=config, recorder=recorder, root=reward)
+        evaluate(run_dir(out, reward, seed) / BEST_FILE, map="map2",
+                 episodes=min(RECORDED_EPISODES, config.eval_episodes), config=config,
+                 recorder=recorder, root=reward)
     recorder.close()
     return path
 
@@ -191,7 +266,8 @@ def summarize(out: Path, seeds, config: TrainConfig) -> dict:
     summary = {"seeds": list(seeds), "episodes": config.episodes, "eval_episodes": config.eval_episodes}
     for reward in REWARDS:
         train_rows = [read_log(run_dir(out, reward, s) / "log.csv") for s in seeds]
-        test_rows = [read_log(run_dir(out, reward, s) / "test.csv") for s in seeds]
+        # The paper's protocol: the longest training episode's weights, on Map-2's fixed starts.
+        test_rows = [read_log(test_file(run_dir(out, reward, s), "paper", "map2")) for s in seeds]
         last = min(100, config.episodes)
         summary[reward] = {
             "train_max_steps": _stats([max(r["steps"] for r in rows) for rows in train_rows]),
@@ -199,7 +275,7 @@ def summarize(out: Path, seeds, config: TrainConfig) -> dict:
             "test_max_steps": _stats([max(r["steps"] for r in rows) for rows in test_rows]),
             "test_min_steps": _stats([min(r["steps"] for r in rows) for rows in test_rows]),
             "test_mean_steps": _stats([np.mean([r["steps"] for r in rows]) for rows in test_rows]),
-            "test_mean_coverage_m2": _stats([np.mean([r["coverage_m2"] for r in rows]) for rows in test_rows]),
+            "test_mean_coverage_m2": _stats([np.mean([r["explored_m2"] for r in rows]) for rows in test_rows]),
             "paper": PAPER_NUMBERS[reward],
         }
     for name in ("map1", "map2"):

@@ -1,8 +1,10 @@
 """The training and test protocol of Sec. IV: small functions a notebook can call one by one.
 
-`train(...)` runs Double DQN on Map-1 with the extrinsic reward alone or with curiosity,
-writes one CSV row per episode and keeps the policy of the longest episode (`best.pt`) and the
-last one (`last.pt`). `evaluate(...)` runs a saved policy greedily on Map-2.
+`train(...)` runs Double DQN on Map-1 with the extrinsic reward alone or with curiosity and
+writes one CSV row per episode. It keeps three policies: `best.pt`, the greedy policy that
+explored the most on Map-1's validation starts (checked every 25 episodes, `validation.csv`);
+`best_paper.pt`, the weights of the training episode with the most steps (the paper's rule);
+and `last.pt`. `evaluate(...)` runs a saved policy greedily on Map-2's fixed start set.
 """
 
 from __future__ import annotations
@@ -27,7 +29,10 @@ LOG_COLUMNS = (
     "coverage_m2", "epsilon", "loss_q", "loss_forward", "wall_s",
 )
 EVAL_COLUMNS = ("episode", "steps", "return_extrinsic", "collided", "coverage", "coverage_m2", "wall_s")
+VALIDATION_COLUMNS = ("episode", "explored_m2_mean", "steps_mean", "collisions", "wall_s")
 LOG_FILE, BEST_FILE, LAST_FILE, CHECKPOINT_FILE = "log.csv", "best.pt", "last.pt", "checkpoint.pt"
+BEST_PAPER_FILE, VALIDATION_FILE = "best_paper.pt", "validation.csv"
+SELECTIONS = ("validation", "paper")
 
 
 # --- pieces -----------------------------------------------------------------------------------
@@ -90,22 +95,24 @@ def read_log(path) -> list[dict]:
     rows = []
     for line in lines[1:]:
         row = {k: float(v) for k, v in zip(header, line.split(","))}
-        for k in ("episode", "steps"):
+        for k in ("episode", "steps", "start"):
             if k in row:
                 row[k] = int(row[k])
         rows.append(row)
     return rows
 
 
-def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", seed=None) -> dict:
+def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", seed=None,
+                options=None) -> dict:
     """Play one episode with `act(obs) -> action`; returns its log row.
 
+    `seed` and `options` go to `env.reset` (options={"pose": (x, y, heading)} sets the start).
     `learner(obs, action, reward, next_obs, terminated) -> (r_int, loss_q, loss_f)` is
     called after every step while training (None when testing). With a recorder, every step
     is logged: pose, scan, explored cells and the 200 ranges.
     """
     start = time.perf_counter()
-    obs, info = env.reset(seed=seed)
+    obs, info = env.reset(seed=seed, options=options)
     ret_ext = ret_int = 0.0
     curious = False  # whether an intrinsic reward was computed this episode
     losses_q, losses_f = [], []
@@ -237,6 +244,48 @@ def _load_checkpoint(path: Path) -> dict:
         raise ValueError(f"Checkpoint '{path}' is corrupt or not an explore_kit checkpoint.") from None
 
 
+def check_selection(config: TrainConfig) -> None:
+    """ValueError in one sentence if the selection rule or its validation numbers are off."""
+    if config.selection not in SELECTIONS:
+        raise ValueError(f"Unknown selection {config.selection!r}: use 'validation' or 'paper'.")
+    if config.selection == "validation" and (config.validation_every <= 0 or config.validation_starts <= 0):
+        raise ValueError(f"validation_every and validation_starts must be at least 1, got "
+                         f"{config.validation_every} and {config.validation_starts}.")
+
+
+class Validator:
+    """Every `validation_every` episodes: the greedy policy from the training map's validation
+    starts (maps/NAME.validation.csv), in an env of its own so training is untouched."""
+
+    def __init__(self, map_name, config: TrainConfig):
+        from .evaluation import load_start_set
+
+        self.every = config.validation_every
+        self.starts = load_start_set(map_name, "validation", config.env)[: config.validation_starts]
+        self.env = ExploreEnv(map_name, config.env)
+
+    def due(self, episode: int) -> bool:
+        """True after every `every`-th episode (episode counts from 0)."""
+        return (episode + 1) % self.every == 0
+
+    def score(self, agent: DDQNAgent, episode: int) -> dict:
+        """Mean explored area [m²], mean steps and collisions of the greedy policy."""
+        from .baselines import QPolicy
+        from .evaluation import run_test_episode
+
+        start = time.perf_counter()
+        policy = QPolicy(agent.online)
+        rows = [run_test_episode(self.env, policy, pose).row for pose in self.starts]
+        return {"episode": episode,
+                "explored_m2_mean": float(np.mean([r["explored_m2"] for r in rows])),
+                "steps_mean": float(np.mean([r["steps"] for r in rows])),
+                "collisions": int(sum(r["collided"] for r in rows)),
+                "wall_s": time.perf_counter() - start}
+
+    def close(self) -> None:
+        self.env.close()
+
+
 def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsic", seed: int = 0,
           out_dir=None, recorder=None, record_every: int = 0, progress: bool = True,
           overwrite: bool = False, resume: bool = False, position: int = 0,
@@ -244,7 +293,11 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
     """Train Double DQN on `map` (Map-1) for config.episodes episodes; returns the log rows.
 
     reward: "extrinsic" (Eq. 8 alone) or "curiosity" (Eq. 8 + scale * Eq. 9).
-    out_dir: folder for log.csv, best.pt, last.pt, config.json (None: nothing written).
+    out_dir: folder for log.csv, validation.csv, best.pt, best_paper.pt, last.pt, config.json
+    (None: nothing written, nothing validated). With config.selection "validation", best.pt
+    holds the greedy policy that explored the most on the validation starts and best_paper.pt
+    the weights of the longest training episode; with "paper", best.pt is the latter. The
+    time spent validating is added to the `wall_s` of the episode it followed.
     recorder: an explore_kit.recording.Recorder; curves are logged every episode, per-step
     data every `record_every` episodes (0: never).
     Ctrl-C stops cleanly: the log is kept, checkpoint.pt is saved, and resume=True goes on.
@@ -252,6 +305,7 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
     """
     config = config if config is not None else paper()
     check_reward(reward)
+    check_selection(config)
     set_torch_for_small_nets()
     if config.episodes <= 0:
         raise ValueError(f"episodes must be at least 1, got {config.episodes}.")
@@ -263,15 +317,20 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
     rng = np.random.default_rng(seed)
     buffer = ReplayBuffer(config.agent.buffer_size, config.env.n_beams, rng)
     learner = Learner(agent, buffer, curiosity, config.curiosity.scale, config.agent.batch_size)
-    best = {"steps": -1, "coverage": -1.0, "episode": -1}
+    best = {"steps": -1, "coverage": -1.0, "episode": -1, "validation_m2": -1.0,
+            "validation_episode": -1}
     first_episode = 0
-    out = None
+    out = validator = validation_log = None
+    paper_file = BEST_FILE if config.selection == "paper" else BEST_PAPER_FILE
     if out_dir is not None:
         out = prepare_out_dir(out_dir, overwrite=overwrite, resume=resume)
         if resume:
             first_episode, best = _restore(out, config, reward, seed, agent, curiosity, buffer, rng)
         (out / "config.json").write_text(json.dumps(
             {"reward": reward, "map": str(map), "seed": seed, "config": config.to_dict()}, indent=2))
+        if config.selection == "validation":
+            validator = Validator(map, config)
+            validation_log = CsvLog(out / VALIDATION_FILE, columns=VALIDATION_COLUMNS, append=resume)
     log = CsvLog(out / LOG_FILE, append=resume) if out is not None else None
     if recorder is not None:
         recorder.log_map(env.map)
@@ -289,10 +348,17 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
             if (episode + 1) % config.agent.target_sync_episodes == 0:
                 agent.sync_target()
             if out is not None:
-                log.write(row)
                 if (row["steps"], row["coverage"]) > (best["steps"], best["coverage"]):
-                    best = {"steps": row["steps"], "coverage": row["coverage"], "episode": episode}
-                    agent.save(out / BEST_FILE)
+                    best.update(steps=row["steps"], coverage=row["coverage"], episode=episode)
+                    agent.save(out / paper_file)
+                if validator is not None and validator.due(episode):
+                    check = validator.score(agent, episode)
+                    validation_log.write(check)
+                    row["wall_s"] += check["wall_s"]
+                    if check["explored_m2_mean"] > best["validation_m2"]:
+                        best.update(validation_m2=check["explored_m2_mean"], validation_episode=episode)
+                        agent.save(out / BEST_FILE)
+                log.write(row)
             if recorder is not None:
                 recorder.log_episode(row)
             history.append(row)
@@ -309,11 +375,14 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
                   f"Resume with: {command}")
         raise
     finally:
-        if log is not None:
-            log.close()
+        for open_file in (log, validation_log, validator):
+            if open_file is not None:
+                open_file.close()
         env.close()
     if out is not None:
         agent.save(out / LAST_FILE)
+        if validator is not None and not (out / BEST_FILE).exists():
+            agent.save(out / BEST_FILE)  # fewer episodes than one validation period
         (out / CHECKPOINT_FILE).unlink(missing_ok=True)  # the run is complete: nothing to resume
     return history
 
@@ -336,7 +405,13 @@ def _restore(out: Path, config, reward, seed, agent, curiosity, buffer, rng):
     log_path = out / LOG_FILE
     lines = log_path.read_text().splitlines(keepends=True)
     log_path.write_text("".join(lines[: 1 + state["episode"]]))
-    return state["episode"], json.loads(state["best"])
+    validation_path = out / VALIDATION_FILE
+    if validation_path.exists():
+        lines = validation_path.read_text().splitlines(keepends=True)
+        kept = [line for line in lines[1:] if int(line.split(",")[0]) < state["episode"]]
+        validation_path.write_text("".join(lines[:1] + kept))
+    best = {"validation_m2": -1.0, "validation_episode": -1, **json.loads(state["best"])}
+    return state["episode"], best
 
 
 def _progress(iterable, enabled: bool, desc: str, position: int = 0):
@@ -350,27 +425,33 @@ def _progress(iterable, enabled: bool, desc: str, position: int = 0):
 # --- evaluate ---------------------------------------------------------------------------------
 
 
-def evaluate(policy, map="map2", episodes: int = 10, seed: int = 0, recorder=None,
+def evaluate(policy, map="map2", episodes: int | None = None, seed: int = 0, recorder=None,
              config: TrainConfig | None = None, root: str = "", out_dir=None,
              progress: bool = False) -> list[dict]:
-    """Run a policy greedily (no exploration, no learning) for `episodes` episodes.
+    """Run a policy greedily (no exploration, no learning) from the map's fixed start set.
 
-    policy: a QNetwork or the path of a saved policy (best.pt / last.pt). Each episode starts
-    at a random free pose drawn from `seed`, so test episodes differ. Returns the log rows and,
-    with `out_dir`, writes them to out_dir/test.csv.
+    policy: a QNetwork, the path of a saved policy (best.pt / last.pt) or a
+    `baselines.Policy`. Episode i starts from pose i of maps/NAME.starts.csv (the same poses
+    for every policy; `evaluation.load_start_set`); `episodes` defaults to
+    config.eval_episodes. seed: the policy's own randomness, seed + i in episode i (only a
+    random policy has any). Returns the log rows and, with `out_dir`, writes out_dir/test.csv.
     """
+    from .baselines import Policy, QPolicy
+    from .evaluation import load_start_set
+
     config = config if config is not None else paper()
-    if episodes <= 0:
-        raise ValueError(f"episodes must be at least 1, got {episodes}.")
+    episodes = config.eval_episodes if episodes is None else episodes
+    starts = load_start_set(map, "test", config.env)
+    if not 1 <= episodes <= len(starts):
+        raise ValueError(f"episodes must be between 1 and {len(starts)} (the poses in the start "
+                         f"set of {map}), got {episodes}.")
     set_torch_for_small_nets()
-    net = policy if isinstance(policy, QNetwork) else load_policy(policy)
-    env = make_env(map, config)
+    if not isinstance(policy, Policy):
+        policy = QPolicy(policy if isinstance(policy, QNetwork) else load_policy(policy))
+    env = ExploreEnv(map, config.env)
     if recorder is not None:
         recorder.log_map(env.map, root=root)
-
-    @torch.inference_mode()
-    def act(obs):
-        return int(net(torch.from_numpy(obs)).argmax())
+    act = lambda obs: policy.act(obs, env.pose)
 
     log = None
     if out_dir is not None:
@@ -379,8 +460,9 @@ def evaluate(policy, map="map2", episodes: int = 10, seed: int = 0, recorder=Non
     rows = []
     try:
         for episode in _progress(range(episodes), progress, f"test {root or 'policy'}"):
+            policy.reset(seed + episode)
             row = run_episode(env, act, recorder=recorder, episode=episode, root=root,
-                              seed=seed if episode == 0 else None)
+                              options={"pose": tuple(starts[episode])})
             if recorder is not None:
                 recorder.log_episode(row, root=root)
             if log is not None:

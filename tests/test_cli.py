@@ -14,7 +14,7 @@ def run(args, capsys):
     (["train", "--reward", "novelty", "--out", "X"], "invalid choice: 'novelty'"),
     (["train", "--episodes", "0", "--out", "X"], "must be at least 1"),
     (["evaluate", "--policy", "p.pt", "--episodes", "-3"], "must be at least 1"),
-    (["reproduce", "--seeds", "a,b"], "expected seeds like 0,1,2"),
+    (["reproduce", "--seeds", "a,b"], "expected seeds like 0,1,2 or 0-9"),
 ])
 def test_argument_errors(args, words, capsys):
     with pytest.raises(SystemExit) as stop:

@@ -1,6 +1,7 @@
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 import torch
 
@@ -37,9 +38,40 @@ def test_quick_training_writes_the_log_and_both_policies(tmp_path, reward):
         assert any(not math.isnan(r["loss_forward"]) for r in logged)
     else:
         assert all(math.isnan(r["return_intrinsic"]) for r in logged)
-    # best.pt is the policy of the longest episode; it loads and acts on Map-2.
+    # best.pt loads and acts on Map-2.
     test_rows = evaluate(tmp_path / "best.pt", map="map2", episodes=2, seed=0, config=tiny())
     assert len(test_rows) == 2 and all(r["steps"] >= 1 for r in test_rows)
+
+
+def test_validation_keeps_the_best_greedy_policy_and_leaves_training_untouched(tmp_path):
+    """best.pt is the weights of the validation check with the most explored area,
+    best_paper.pt those of the longest training episode; validating changes no log value."""
+    from explore_kit.agent import load_policy
+    from explore_kit.baselines import QPolicy
+    from explore_kit.evaluation import load_start_set, run_on_starts
+
+    config = replace(tiny(episodes=9), validation_every=3, validation_starts=2)
+    train(config, reward="extrinsic", seed=1, out_dir=tmp_path / "val", progress=False)
+    train(replace(config, selection="paper"), reward="extrinsic", seed=1,
+          out_dir=tmp_path / "paper", progress=False)
+    assert strip_wall_time(tmp_path / "val" / "log.csv") == strip_wall_time(tmp_path / "paper" / "log.csv")
+    checks = read_log(tmp_path / "val" / "validation.csv")
+    assert [c["episode"] for c in checks] == [2, 5, 8]
+    best_check = max(checks, key=lambda c: c["explored_m2_mean"])
+    # best.pt, run again on the same validation starts, scores what its check logged.
+    starts = load_start_set("map1", "validation", config.env)[:2]
+    rerun = run_on_starts(QPolicy(load_policy(tmp_path / "val" / "best.pt")), "map1", starts, config.env)
+    assert np.mean([r.row["explored_m2"] for r in rerun]) == pytest.approx(best_check["explored_m2_mean"])
+    # The paper's pick is the same file in both runs (same weights, same rule).
+    paper_pick = load_policy(tmp_path / "val" / "best_paper.pt").state_dict()
+    same = load_policy(tmp_path / "paper" / "best.pt").state_dict()
+    assert all(torch.equal(paper_pick[k], same[k]) for k in paper_pick)
+    assert not (tmp_path / "paper" / "best_paper.pt").exists()
+
+
+def test_unknown_selection_is_refused_in_one_sentence():
+    with pytest.raises(ValueError, match="Unknown selection 'best'"):
+        train(replace(tiny(), selection="best"), progress=False)
 
 
 def test_same_seed_gives_the_same_csv_but_wall_time(tmp_path):

@@ -139,6 +139,19 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
+def _cmd_compare(args) -> int:
+    """Every policy from the same fixed starts of each map: table, CSV, JSON and figures."""
+    from .compare import compare, markdown
+
+    config = _config(args.quick).env
+    result = compare(args.policies, args.maps, episodes=args.episodes, out_dir=args.out,
+                     config=config, jobs=args.jobs)
+    print(markdown(result))
+    if args.out:
+        print(f"compare.md, compare.csv, compare.json and figures in {args.out}")
+    return 0
+
+
 def _seeds(text: str) -> list[int]:
     """'0,1,2' or '0-9' (both ends included) -> a list of seeds."""
     try:
@@ -230,6 +243,18 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"baselines tested beside the learned policies, or 'none' "
                           f"(default: {','.join(BASELINE_NAMES)})")
     rep.set_defaults(func=_cmd_reproduce)
+
+    cmp_ = sub.add_parser("compare", help="policies from the same fixed starts, with intervals")
+    cmp_.add_argument("--policies", type=_names, required=True,
+                      help="baselines (random,spin,reflex,wall,frontier), .pt files or folders of "
+                           "runs, comma-separated")
+    cmp_.add_argument("--maps", type=_names, default=["map2"], help="e.g. map2,real/tb3_sandbox,PATH.yaml")
+    cmp_.add_argument("--episodes", type=_positive_int, default=50,
+                      help="the first N starts of each map's start set (default 50)")
+    cmp_.add_argument("--out", help="folder for compare.md, .csv, .json and the figures")
+    cmp_.add_argument("--jobs", type=_positive_int, help="parallel processes (default: one per core)")
+    cmp_.add_argument("--quick", action="store_true", help="the quick preset's episode length")
+    cmp_.set_defaults(func=_cmd_compare)
 
     base = sub.add_parser("baseline", help="a random policy's episode steps and explored area")
     base.add_argument("--map", default="map1")

@@ -223,3 +223,49 @@ def decided(low: float, high: float) -> bool:
     An interval that holds 0 is reported as "not decided", never as "no difference".
     """
     return bool(low > 0.0 or high < 0.0)
+
+
+# --- seeds and starts together ------------------------------------------------------------------
+
+
+def _two_way_means(scores: np.ndarray, start_picks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Means of resamples of a (runs, starts) array: runs drawn with replacement (anew in each
+    resample), starts taken from `start_picks` (reps, starts), shared with the other side."""
+    runs = scores.shape[0]
+    run_picks = rng.integers(0, runs, size=(start_picks.shape[0], runs))
+    # mean over picked runs and picked starts = mean over starts of the picked runs' column means
+    per_start = np.stack([scores[r].mean(axis=0) for r in run_picks])  # (reps, starts)
+    return np.take_along_axis(per_start, start_picks, axis=1).mean(axis=1)
+
+
+def two_way_mean_ci(scores, confidence: float = 0.95, reps: int = 2000, seed: int = 0):
+    """(mean, low, high) of a (runs, starts) array: a learned policy's training seeds (runs) by
+    the fixed start set's poses (starts), e.g. explored m².
+
+    Each bootstrap resample draws both seeds and starts with replacement, so the interval
+    holds the spread between training runs and the spread between start poses. One run (a
+    baseline that does not learn) makes it the plain bootstrap over starts.
+    """
+    array = _as_runs_by_tasks(scores)
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, array.shape[1], size=(reps, array.shape[1]))
+    low, high = percentile_interval(_two_way_means(array, picks, rng), confidence)
+    return float(array.mean()), float(low), float(high)
+
+
+def two_way_difference_ci(a, b, confidence: float = 0.95, reps: int = 2000, seed: int = 0):
+    """(mean(a) - mean(b), low, high) for two (runs, starts) arrays on the same starts.
+
+    The starts are resampled once for both sides (the comparison is paired by start pose),
+    the runs of each side independently (different training seeds). Use it for a learned
+    policy against another (10 seeds each) or against a baseline (one run).
+    """
+    a, b = _as_runs_by_tasks(a, "a"), _as_runs_by_tasks(b, "b")
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(f"a and b must hold the same starts (columns), got {a.shape[1]} and "
+                         f"{b.shape[1]}.")
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, a.shape[1], size=(reps, a.shape[1]))
+    diffs = _two_way_means(a, picks, rng) - _two_way_means(b, picks, rng)
+    low, high = percentile_interval(diffs, confidence)
+    return float(a.mean() - b.mean()), float(low), float(high)

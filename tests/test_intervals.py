@@ -160,3 +160,26 @@ def test_mean_ci_matches_scipy_percentile_bootstrap():
     ref = stats.bootstrap((values,), np.mean, n_resamples=5000, method="percentile",
                           random_state=0).confidence_interval
     assert low == pytest.approx(ref.low, rel=0.05) and high == pytest.approx(ref.high, rel=0.05)
+
+
+def test_two_way_interval_holds_seed_spread_and_reduces_to_starts_for_one_run():
+    from explore_kit.intervals import mean_ci, two_way_difference_ci, two_way_mean_ci
+
+    rng = np.random.default_rng(3)
+    starts = rng.normal(20, 5, size=50)
+    # Ten seeds whose means differ a lot: the interval must be wider than the starts-only one.
+    seeds = rng.normal(0, 6, size=(10, 1))
+    scores = starts[None, :] + seeds
+    _, low, high = two_way_mean_ci(scores)
+    _, low_1, high_1 = two_way_mean_ci(scores[:1])
+    assert high - low > 1.5 * (high_1 - low_1)
+    # One run: the same as a bootstrap over starts (within resampling noise).
+    _, lo_b, hi_b = mean_ci(scores[0])
+    assert abs((high_1 - low_1) - (hi_b - lo_b)) < 0.25 * (hi_b - lo_b)
+    # A policy 3 m² better at every start, over the same starts, is decided; itself is not.
+    diff, lo, hi = two_way_difference_ci(scores[:1] + 3.0, scores[:1])
+    assert diff == pytest.approx(3.0) and lo == pytest.approx(3.0) and hi == pytest.approx(3.0)
+    diff, lo, hi = two_way_difference_ci(scores, scores)
+    assert diff == 0.0 and lo < 0 < hi
+    with pytest.raises(ValueError, match="same starts"):
+        two_way_difference_ci(scores, scores[:, :10])

@@ -1,0 +1,96 @@
+"""explore-kit compare: the same fixed starts for every policy, intervals, bad input refused."""
+
+import json
+from dataclasses import replace
+
+import pytest
+
+from explore_kit.cli import main
+from explore_kit.compare import compare, expand_policies, verdict
+from explore_kit.config import EnvConfig, quick
+from explore_kit.train import train
+
+SHORT = EnvConfig(max_steps=30)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A folder of two tiny training runs, one per reward."""
+    root = tmp_path_factory.mktemp("runs")
+    config = replace(quick(), episodes=2, env=SHORT)
+    for reward in ("extrinsic", "curiosity"):
+        train(config, reward=reward, seed=0, out_dir=root / f"{reward}_seed0", progress=False)
+    return root
+
+
+def test_compare_writes_table_csv_json_and_figures(tmp_path, runs):
+    out = tmp_path / "cmp"
+    result = compare(["spin", "reflex", str(runs)], ["map2"], episodes=3, out_dir=out, config=SHORT,
+                     jobs=1, progress=False)
+    for name in ("compare.md", "compare.csv", "compare.json", "coverage_map2.png", "bars_map2.png"):
+        assert (out / name).is_file(), name
+    saved = json.loads((out / "compare.json").read_text())
+    assert saved["maps"][0]["reachable_m2"] > 0
+    rows = {r["policy"]: r for r in saved["rows"]}
+    assert set(rows) == {"spin", "reflex", "extrinsic", "curiosity"}
+    for r in rows.values():
+        assert {"map", "policy", "episodes", "steps_mean", "collisions", "explored_m2_mean",
+                "explored_m2_ci_low", "explored_m2_ci_high", "explored_frac_mean"} <= set(r)
+        assert r["episodes"] == 3
+        assert r["explored_m2_ci_low"] <= r["explored_m2_mean"] <= r["explored_m2_ci_high"]
+    assert rows["spin"]["collisions"] == 0 and rows["spin"]["steps_mean"] == 30
+    # Each learned policy is compared with every other; two baselines are not.
+    pairs = {(c["a"], c["b"]) for c in saved["comparisons"]}
+    assert ("curiosity", "extrinsic") in pairs or ("extrinsic", "curiosity") in pairs
+    assert not any({a, b} == {"spin", "reflex"} for a, b in pairs)
+    assert result == saved
+
+
+def test_same_episodes_whatever_the_split_over_processes(tmp_path):
+    one = compare(["random", "reflex"], ["map2"], episodes=12, config=SHORT, jobs=1, progress=False)
+    two = compare(["random", "reflex"], ["map2"], episodes=12, config=SHORT, jobs=2, progress=False)
+    assert one["rows"] == two["rows"]
+
+
+def test_verdict_says_not_decided_when_the_interval_holds_zero():
+    row = {"a": "x", "b": "y", "diff_m2": 1.0, "diff_ci_low": -0.5, "diff_ci_high": 2.0, "decided": False}
+    assert verdict(row) == "not decided"
+    assert verdict({**row, "diff_ci_low": 0.2, "decided": True}) == "x explores more"
+    assert verdict({**row, "diff_m2": -1.0, "diff_ci_high": -0.2, "decided": True}) == "y explores more"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--policies", "spinner"], "Unknown policy 'spinner'"),
+    (["--policies", "nothing.pt"], "does not exist"),
+    (["--policies", "spin", "--episodes", "0"], "must be at least 1"),
+    (["--policies", "spin", "--episodes", "51"], "between 1 and 50"),
+    (["--policies", "spin", "--maps", "map9"], "No map named 'map9'"),
+])
+def test_bad_input_is_one_sentence_and_writes_nothing(tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    try:
+        code = main(["compare", *args, "--out", str(out), "--jobs", "1"])
+    except SystemExit as stop:  # argparse's own checks exit
+        code = stop.code
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_policy_of_another_size_and_a_foreign_start_set_are_refused(tmp_path):
+    import torch
+
+    from explore_kit.agent import QNetwork
+
+    wrong = tmp_path / "wrong.pt"
+    torch.save(QNetwork(100, 3, (8,), torch.Generator()).state_dict(), wrong)
+    with pytest.raises(ValueError, match="maps 100 inputs to 3 actions"):
+        expand_policies([str(wrong)])
+    # A map whose start set was made for another grid.
+    from explore_kit.maps import resolve_map_path
+
+    text = resolve_map_path("map1").read_text()
+    (tmp_path / "m.yaml").write_text(text)
+    (tmp_path / "m.starts.csv").write_text(resolve_map_path("map2").with_name("map2.starts.csv").read_text())
+    with pytest.raises(ValueError, match="made for another map"):
+        compare(["spin"], [str(tmp_path / "m.yaml")], episodes=2, config=SHORT, jobs=1, progress=False)

@@ -166,14 +166,14 @@ class FrontierPolicy(Policy):
     def __init__(self, config: EnvConfig | None = None, resolution_m: float = 0.1,
                  replan_every: int = 10, lookahead_m: float = 0.5, aligned_deg: float = 10.0,
                  off_course_deg: float = 25.0, reached_m: float = 0.25, margin_m: float = 0.05,
-                 patience: int = 40, ahead_steps: int = 8, turn_steps: int = 12):
+                 patience: int = 40, horizon: int = 14):
         self.config = config if config is not None else EnvConfig()
         self.footprint = Footprint.from_urdf(self.config.robot_urdf)
         self.grid = ExplorationGrid(self.config, resolution_m)
         self.replan_every, self.lookahead = replan_every, lookahead_m
         self.aligned, self.off_course = math.radians(aligned_deg), math.radians(off_course_deg)
         self.reached, self.margin, self.patience = reached_m, margin_m, patience
-        self.ahead_steps, self.turn_steps = ahead_steps, turn_steps
+        self.horizon = horizon
         self.reset(0)
 
     def reset(self, seed: int) -> None:
@@ -275,8 +275,8 @@ class FrontierPolicy(Policy):
     # --- safety --------------------------------------------------------------------------
 
     def _safe(self, wanted: int, obs, pose) -> int:
-        """`wanted` if the body stays clear of every wall point for the next steps, else
-        the best action that does; if none does, the one that touches latest."""
+        """`wanted` if the robot can go on clear of every wall point after it for the next
+        steps (see `_clear_run`), else the action that can go on clear the longest."""
         x, y, heading = pose
         body = scan_points(obs, self.config, within_m=1.2)
         c, s = math.cos(heading), math.sin(heading)
@@ -285,40 +285,40 @@ class FrontierPolicy(Policy):
         turn = self.toward if wanted == FORWARD else wanted
         if self.vetoed and self.last_action != FORWARD:
             # Both pivots move the body forward, so turning back and forth creeps into the
-            # wall: once the veto has turned one way, keep turning that way while it is safe.
+            # wall: once the veto has turned one way, keep turning that way while it can.
             turn = self.last_action
         other = RIGHT if turn == LEFT else LEFT
         order = (FORWARD, turn, other) if wanted == FORWARD else (turn, other, FORWARD)
-        first_hits = []
+        runs = []
         for action in order:
-            hit = self._first_hit(pose, action, scan, walls)
-            if hit is None:
+            runs.append(self._clear_run(pose, action, scan, walls))
+            if runs[-1] == self.horizon:
                 break
-            first_hits.append(hit)
-        else:
-            action = order[int(np.argmax(first_hits))]
+        action = order[int(np.argmax(runs))]  # the first of the longest runs
         self.vetoed = action != wanted
         return action
 
-    def _first_hit(self, pose, action, scan, walls) -> int | None:
-        """Step at which `action` would touch a wall point, or None if it is safe.
+    def _clear_run(self, pose, action, scan, walls) -> int:
+        """How many steps, up to `horizon`, the body stays clear of the wall points if the
+        robot takes `action` for two steps and then goes on in the best of four ways: keep
+        the action, drive forward, or turn either way.
 
         The robot is still carrying out its last action for about a step (the lag), so that
-        step comes first. Safe means: clear for two steps, and from there the robot can go
-        on clear in some way: keep the action, drive `ahead_steps` forward, or turn
-        `turn_steps` either way. So a turn or a drive never ends where nothing is possible.
+        step comes first. Asking for a way on, not just two clear steps, keeps a turn or a
+        drive from ending where nothing more is possible: there is no reverse.
         """
-        steps = [self.last_action] + [action] * 2
-        poses = predict_poses(pose, steps, self.footprint, self.config)
-        hit = self._hits(poses, scan, walls)
+        first = predict_poses(pose, [self.last_action, action, action], self.footprint, self.config)
+        hit = self._hits(first, scan, walls)
         if hit.any():
             return int(np.argmax(hit))
-        for then in (action, FORWARD, LEFT, RIGHT):
-            n = self.ahead_steps if then == FORWARD else self.turn_steps
-            onward = predict_poses(poses[-1], [action] + [then] * n, self.footprint, self.config)
-            if not self._hits(onward, scan, walls).any():
-                return None
-        return len(steps)
+        best = 0
+        for then in ((FORWARD, LEFT, RIGHT) if action == FORWARD else (action, FORWARD)):
+            onward = [action] + [then] * (self.horizon - len(first) - 1)
+            hit = self._hits(predict_poses(first[-1], onward, self.footprint, self.config), scan, walls)
+            best = max(best, int(np.argmax(hit)) if hit.any() else len(onward))
+            if best == len(onward):
+                break
+        return len(first) + best
 
     def _hits(self, poses, scan, walls) -> np.ndarray:
         cell = self.grid.resolution_m / 2  # a wall cell's centre may be half a cell off

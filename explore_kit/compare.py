@@ -187,13 +187,14 @@ def run_compare(policies: list[PolicySpec], maps, episodes: int, config: EnvConf
         if pool is not None:
             pool.close()
             pool.join()
-    return {key: _outcome(by_run) for key, by_run in collected.items()}
+    # {run: {first start: [(row, curve), ...]}} -> runs in order, each its episodes in order
+    return {key: outcome([[item for first in sorted(chunks) for item in chunks[first]]
+                          for _, chunks in sorted(by_run.items())])
+            for key, by_run in collected.items()}
 
 
-def _outcome(by_run: dict) -> Outcome:
-    """Stack {run: {first start: [(row, curve), ...]}} into (runs, starts) arrays."""
-    runs = [[item for first in sorted(chunks) for item in chunks[first]]
-            for _, chunks in sorted(by_run.items())]
+def outcome(runs: list[list[tuple[dict, np.ndarray]]]) -> Outcome:
+    """Stack runs (each a list of (row, curve) episodes on the same starts) into an Outcome."""
 
     def column(key):
         return np.array([[row[key] for row, _ in run] for run in runs], dtype=np.float64)

@@ -164,16 +164,23 @@ def fig6(runs_by_reward: dict, window: int = 20):
 
 
 def fig7(test_rows_by_reward: dict):
-    """Fig. 7: test episode steps on Map-2 of the best policies (one line per seed)."""
+    """Fig. 7: test episode steps on Map-2, start by start of the fixed set: the mean over
+    seeds of each reward's paper-picked policy, with the range over seeds shaded."""
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for reward in ("curiosity", "extrinsic"):
-        for i, rows in enumerate(test_rows_by_reward.get(reward, [])):
-            ax.plot([r["episode"] for r in rows], [r["steps"] for r in rows], "o-",
-                    color=COLORS[reward], alpha=0.8, label=f"$\\pi_{{{reward}}}$" if i == 0 else None)
-    ax.set_xlabel("test episode")
+        runs = test_rows_by_reward.get(reward, [])
+        if not runs:
+            continue
+        steps = np.array([[r["steps"] for r in rows] for rows in runs], dtype=float)
+        x = np.arange(steps.shape[1])
+        ax.plot(x, steps.mean(axis=0), "o-", ms=3, color=COLORS[reward],
+                label=f"$\\pi_{{{reward}}}$ (mean of {len(runs)} seeds)")
+        ax.fill_between(x, steps.min(axis=0), steps.max(axis=0), color=COLORS[reward], alpha=0.15)
+    ax.set_xlabel("test episode (start pose of the fixed Map-2 set)")
     ax.set_ylabel("episode steps")
-    ax.set_title("Fig. 7: test episodes on Map-2 (one line per seed)")
-    ax.legend()
+    ax.set_title("Fig. 7: test episodes on Map-2 (shaded: range over seeds)")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend()
     fig.tight_layout()
     return fig
 
@@ -187,7 +194,9 @@ def load_reproduction(out_dir) -> tuple[dict, dict]:
     for reward in ("curiosity", "extrinsic"):
         folders = sorted(out.glob(f"{reward}_seed*"), key=lambda p: int(p.name.rsplit("seed", 1)[1]))
         train_runs[reward] = [read_log(f / "log.csv") for f in folders if (f / "log.csv").exists()]
-        test_runs[reward] = [read_log(f / "test.csv") for f in folders if (f / "test.csv").exists()]
+        # Fig. 7 follows the paper: the longest training episode's weights on Map-2.
+        tests = [f / "tests" / "best_paper_map2.csv" for f in folders]
+        test_runs[reward] = [read_log(t) for t in tests if t.exists()]
     return train_runs, test_runs
 
 

@@ -51,12 +51,19 @@ def run_dir(out_dir, reward: str, seed: int) -> Path:
     return Path(out_dir) / f"{reward}_seed{seed}"
 
 
-def test_file(folder, selection: str, map_name) -> Path:
-    """Where the test episodes of a run's selected policy on a map go (.csv, curves in .npz)."""
-    return Path(folder) / TESTS_DIR / f"{Path(SELECTION_FILES[selection]).stem}_{map_slug(map_name)}.csv"
+def results_file(policy_file, map_name) -> Path:
+    """Where the test episodes of a run's policy file on a map go (.csv, curves in .npz):
+    run/best.pt on Map-2 -> run/tests/best_map2.csv."""
+    policy_file = Path(policy_file)
+    return policy_file.parent / TESTS_DIR / f"{policy_file.stem}_{map_slug(map_name)}.csv"
 
 
-def baseline_file(out_dir, name: str, map_name) -> Path:
+def selection_results_file(folder, selection: str, map_name) -> Path:
+    """Where the test episodes of a run's policy picked by `selection` on a map go."""
+    return results_file(Path(folder) / SELECTION_FILES[selection], map_name)
+
+
+def baseline_results_file(out_dir, name: str, map_name) -> Path:
     """Where the test episodes of a baseline on a map go."""
     return Path(out_dir) / BASELINES_DIR / f"{name}_{map_slug(map_name)}.csv"
 
@@ -65,7 +72,7 @@ def _done(path: Path) -> bool:
     return path.is_file() and path.with_suffix(".npz").is_file()
 
 
-def test_run(folder, config: TrainConfig, maps=TEST_MAPS) -> None:
+def evaluate_run(folder, config: TrainConfig, maps=TEST_MAPS) -> None:
     """Test both selected policies of a finished run from every start of each map's fixed
     set (the first config.eval_episodes poses); files already written are kept."""
     from .agent import load_policy
@@ -74,7 +81,7 @@ def test_run(folder, config: TrainConfig, maps=TEST_MAPS) -> None:
     for selection, name in SELECTION_FILES.items():
         policy = QPolicy(load_policy(Path(folder) / name), name=selection)
         for map_name in maps:
-            path = test_file(folder, selection, map_name)
+            path = selection_results_file(folder, selection, map_name)
             if _done(path):
                 continue
             starts = load_start_set(map_name, "test", config.env)[: config.eval_episodes]
@@ -82,11 +89,11 @@ def test_run(folder, config: TrainConfig, maps=TEST_MAPS) -> None:
             save_results(path, run_on_starts(policy, map_name, starts, config.env))
 
 
-def test_baseline(out_dir, name: str, map_name, config: TrainConfig) -> Path:
+def evaluate_baseline(out_dir, name: str, map_name, config: TrainConfig) -> Path:
     """A baseline from every start of a map's fixed set, written to baselines/."""
     from .baselines import make_baseline
 
-    path = baseline_file(out_dir, name, map_name)
+    path = baseline_results_file(out_dir, name, map_name)
     if not _done(path):
         starts = load_start_set(map_name, "test", config.env)[: config.eval_episodes]
         path.parent.mkdir(exist_ok=True)
@@ -102,7 +109,7 @@ def _train_one(args) -> str:
     if not overwrite and (out / "log.csv").exists():
         check_same_run(out, config, reward, seed)
         if _finished(out, config):
-            test_run(out, config, maps)
+            evaluate_run(out, config, maps)
             return str(out)
         if not resume:
             raise ValueError(f"Run folder '{out}' holds an unfinished run: pass --resume to "
@@ -113,7 +120,7 @@ def _train_one(args) -> str:
           position=position, overwrite=overwrite, resume=resume,
           resume_command=f"explore-kit reproduce --out {out.parent} --resume")
     train_s = time.perf_counter() - start
-    test_run(out, config, maps)
+    evaluate_run(out, config, maps)
     (out / MADE_BY_FILE).write_text(json.dumps(
         {"commit": commit[0], "uncommitted_changes": commit[1], "train_s": train_s,
          "train_and_test_s": time.perf_counter() - start}, indent=2) + "\n")
@@ -123,7 +130,7 @@ def _train_one(args) -> str:
 def _run_task(task) -> str:
     """A pool task: ("train", args) or ("baseline", (out, name, map, config))."""
     kind, args = task
-    return _train_one(args) if kind == "train" else str(test_baseline(*args))
+    return _train_one(args) if kind == "train" else str(evaluate_baseline(*args))
 
 
 def check_same_run(out: Path, config: TrainConfig, reward: str, seed: int) -> None:
@@ -181,9 +188,10 @@ def reproduce(out_dir="runs/reproduce", seeds=(0, 1, 2), config: TrainConfig | N
     if recorder_factory is not None:
         record_side_by_side(out, seeds[0], config, recorder_factory)
     summary = summarize(out, seeds, config)
+    summary["kit"] = kit_report(out, seeds, config, maps, baselines)
     summary["wall_s"] = {"train": train_s, "total": time.perf_counter() - start, "jobs": jobs}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (out / "summary.md").write_text(summary_table(summary) + "\n")
+    (out / "summary.md").write_text(summary_markdown(summary) + "\n")
     from .figures import save_all
 
     save_all(out)
@@ -267,7 +275,7 @@ def summarize(out: Path, seeds, config: TrainConfig) -> dict:
     for reward in REWARDS:
         train_rows = [read_log(run_dir(out, reward, s) / "log.csv") for s in seeds]
         # The paper's protocol: the longest training episode's weights, on Map-2's fixed starts.
-        test_rows = [read_log(test_file(run_dir(out, reward, s), "paper", "map2")) for s in seeds]
+        test_rows = [read_log(selection_results_file(run_dir(out, reward, s), "paper", "map2")) for s in seeds]
         last = min(100, config.episodes)
         summary[reward] = {
             "train_max_steps": _stats([max(r["steps"] for r in rows) for rows in train_rows]),
@@ -285,6 +293,58 @@ def summarize(out: Path, seeds, config: TrainConfig) -> dict:
             "mean_coverage_m2": float(np.mean([r["coverage_m2"] for r in rows])),
         }
     return summary
+
+
+def kit_policies(out_dir, seeds, baselines=BASELINE_NAMES):
+    """The policies of the kit's protocol, with the files reproduce tested them from: each
+    baseline, and each reward's two selections over the seeds (labels 'curiosity' for
+    validation, 'curiosity (paper pick)' for the longest episode)."""
+    from .compare import PolicySpec
+
+    specs = [PolicySpec(name, baseline=name) for name in baselines]
+    for selection, suffix in (("validation", ""), ("paper", " (paper pick)")):
+        specs += [PolicySpec(reward + suffix, files=tuple(
+            str(run_dir(out_dir, reward, s) / SELECTION_FILES[selection]) for s in seeds))
+            for reward in ("curiosity", "extrinsic")]  # curiosity first: "curiosity - extrinsic"
+    return specs
+
+
+def kit_report(out: Path, seeds, config: TrainConfig, maps=TEST_MAPS, baselines=BASELINE_NAMES) -> dict:
+    """The kit's protocol from the test files reproduce wrote, through `compare.report`;
+    writes compare.md/.csv/.json and the coverage and bar figures of every map into `out`."""
+    from .compare import outcome, report, write_report
+    from .evaluation import load_results
+
+    def episodes(path):
+        rows, curves = load_results(path)
+        return list(zip(rows, curves))
+
+    specs = kit_policies(out, seeds, baselines)
+    outcomes = {}
+    for spec in specs:
+        for map_name in maps:
+            files = ([baseline_results_file(out, spec.baseline, map_name)] if spec.baseline is not None
+                     else [results_file(f, map_name) for f in spec.files])
+            outcomes[(spec.label, map_name)] = outcome([episodes(f) for f in files])
+    result = report(outcomes, specs, maps, config.env)
+    write_report(out, result, outcomes, specs, maps)
+    return result
+
+
+def summary_markdown(summary: dict) -> str:
+    """summary.md: the paper's protocol, then the kit's (compare.md's tables)."""
+    from .compare import markdown
+
+    parts = ["## The paper's protocol", "",
+             "Best policy = the weights of the longest training episode; measure = episode steps; "
+             f"{summary['eval_episodes']} fixed Map-2 starts per policy; mean ± std over seeds.", "",
+             summary_table(summary)]
+    if "kit" in summary:
+        parts += ["", "## The kit's protocol", "",
+                  "Best policy = the greedy policy that explored the most on Map-1's validation "
+                  "starts; measure = explored area; the same fixed starts for every policy; "
+                  "95 % bootstrap intervals over seeds and starts.", "", markdown(summary["kit"])]
+    return "\n".join(parts)
 
 
 def summary_table(summary: dict) -> str:

@@ -27,7 +27,8 @@ import numpy as np
 import torch
 
 from .config import EnvConfig
-from .frontier import ExplorationGrid, Footprint, frontier_cells, plan_to_frontier, predict_poses
+from .frontier import (ExplorationGrid, Footprint, frontier_cells, plan_to_frontier, plan_to_room,
+                       predict_poses)
 from .sim import FORWARD, LEFT, RIGHT, beam_angles_rad
 
 
@@ -157,15 +158,17 @@ class FrontierPolicy(Policy):
     reached, has become known, or `replan_every` steps have passed (`plan_to_frontier`: the
     nearest frontier by path cost, on the known grid kept clear of walls by the body); steer
     towards a point `lookahead_m` [m] along the path (turn until the heading is within
-    `aligned_deg`, drive while it is within `off_course_deg`); and veto any action that would
-    put the body into a wall within the next steps, by the scan and the grid's walls.
+    `aligned_deg`, drive while it is within `off_course_deg`); and veto any action after
+    which the body could not go on clear of the walls for `horizon` steps, by the scan and
+    the grid's walls (`_safe`). With no frontier left to reach, it goes to the nearest spot
+    with room to turn (`plan_to_room`) and turns there, looking around.
     """
 
     name = "frontier"
 
     def __init__(self, config: EnvConfig | None = None, resolution_m: float = 0.1,
                  replan_every: int = 10, lookahead_m: float = 0.5, aligned_deg: float = 10.0,
-                 off_course_deg: float = 25.0, reached_m: float = 0.25, margin_m: float = 0.05,
+                 off_course_deg: float = 25.0, reached_m: float = 0.25, margin_m: float = 0.03,
                  patience: int = 40, horizon: int = 14):
         self.config = config if config is not None else EnvConfig()
         self.footprint = Footprint.from_urdf(self.config.robot_urdf)
@@ -180,9 +183,9 @@ class FrontierPolicy(Policy):
         self.grid.reset()
         self.plan = None          # the current Plan, or None
         self.goal = None          # its goal (x, y) [m]
-        self.look = None          # a point beyond the goal, into the unknown (x, y) [m]
+        self.look = None          # a frontier goal: a point beyond it, into the unknown (x, y) [m]
         self.since_plan = 0       # steps since the last plan
-        self.banned = []          # goals (x, y) [m] given up on
+        self.banned = []          # frontier goals (x, y) [m] given up on
         self.turning = None       # LEFT or RIGHT while a turn is under way
         self.toward = LEFT        # the turn towards the aim point
         self.last_action = FORWARD
@@ -206,6 +209,8 @@ class FrontierPolicy(Policy):
     def _replan_due(self, centre, pose) -> bool:
         if self.plan is None or self.since_plan >= self.replan_every:
             return True
+        if self.look is None:
+            return False  # on the way to room to turn, or turning there
         if not self._still_frontier():
             return True  # the goal has been seen
         gap = math.dist(centre, self.goal)
@@ -226,10 +231,12 @@ class FrontierPolicy(Policy):
 
     def _replan(self, centre) -> None:
         old_goal = self.goal
-        self.plan = plan_to_frontier(self.grid, centre, self.footprint, banned=self.banned)
         self.since_plan, self.turning = 0, None
-        if self.plan is None:
-            self.goal = self.look = None
+        self.plan = plan_to_frontier(self.grid, centre, self.footprint, banned=self.banned)
+        if self.plan is None:  # nothing left to explore that can be reached
+            self.plan = plan_to_room(self.grid, centre, self.footprint)
+            self.goal = None if self.plan is None else tuple(self.plan.path_m[-1])
+            self.look = None
             return
         self.goal = tuple(self.plan.path_m[-1])
         self.look = self._into_unknown(self.goal)
@@ -253,20 +260,22 @@ class FrontierPolicy(Policy):
         """Angle [rad] from the heading to `point`, as seen from the axle centre."""
         return wrap_angle(math.atan2(point[1] - centre[1], point[0] - centre[0]) - pose[2])
 
-    def _aim(self, centre) -> tuple[float, float]:
-        """The path point `lookahead_m` beyond the path cell nearest the robot, or the
-        point into the unknown once the goal is that close."""
+    def _aim(self, centre) -> tuple[float, float] | None:
+        """The path point `lookahead_m` beyond the path cell nearest the robot; once the
+        goal is that close, the point into the unknown (None at a spot to turn on)."""
         path = self.plan.path_m
         nearest = int(np.argmin(np.hypot(*(path - centre).T)))
         ahead = np.flatnonzero(np.hypot(*(path[nearest:] - centre).T) >= self.lookahead)
         if len(ahead) == 0:
-            return self.look
+            return self.look if self.look is not None or math.dist(centre, self.goal) < self.reached \
+                else self.goal
         return tuple(path[nearest + ahead[0]])
 
     def _steer(self, pose, centre) -> int:
-        if self.plan is None:
-            return LEFT  # nothing to go to: look around
-        error = self._bearing(pose, centre, self._aim(centre))
+        aim = None if self.plan is None else self._aim(centre)
+        if aim is None:
+            return self.turning or LEFT  # nowhere to go: look around
+        error = self._bearing(pose, centre, aim)
         self.toward = LEFT if error > 0 else RIGHT
         if self.turning is not None and abs(error) > self.aligned:
             return self.turning  # finish the turn under way (the lag adds about a step)

@@ -348,23 +348,19 @@ def nearest_goal_path(cost: np.ndarray, start: tuple[int, int], is_goal) -> tupl
     return None
 
 
-def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
-                     margin_m: float = 0.04, penalty: float = 3.0, min_cluster: int = 6,
-                     min_goal_m: float = 0.3, banned=()) -> Plan | None:
-    """The cheapest path from `start_xy` (the axle centre [m]) to the nearest frontier.
+def path_costs(grid: ExplorationGrid, start: tuple[int, int], footprint: Footprint,
+               margin_m: float, penalty: float) -> tuple[np.ndarray, np.ndarray]:
+    """(cost, room) of every cell for `nearest_goal_path`, and each cell's room [m].
 
     Only known-free cells at least `footprint.body_radius_m + margin_m` from a wall can be on
-    the path, and cells with less than the room a pivot needs (`footprint.turn_room_m`) cost
-    up to 1 + `penalty` times their length. A goal is a frontier cell of a cluster of at
-    least `min_cluster` cells, at least `min_goal_m` [m] from the start, and not within 0.5 m
-    of a `banned` world point. None if no such frontier can be reached.
+    a path, and cells with less than the room a pivot needs (`footprint.turn_room_m`) cost
+    up to 1 + `penalty` times their length.
     """
     res = grid.resolution_m
     room = clearance_m(grid.state == OCCUPIED, res, footprint.turn_room_m + res)
     block = footprint.body_radius_m + margin_m
     cost = cell_costs(room, block, footprint.turn_room_m, penalty)
     cost[grid.state != FREE] = np.inf
-    start = tuple(int(v) for v in grid.cell_of(*start_xy))
     # The robot may stand closer to a wall than a path may run (after a turn, say):
     # let it leave through the known-free cells around it.
     r0, c0 = start
@@ -373,16 +369,41 @@ def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
     escape = cost[window]
     escape[np.isinf(escape) & (grid.state[window] == FREE)] = 1.0 + penalty
     cost[start] = 1.0
-    frontier = frontier_cells(grid.state)
+    return cost, room
+
+
+def to_plan(grid: ExplorationGrid, found) -> Plan | None:
+    """A `nearest_goal_path` result as a Plan in world coordinates (None stays None)."""
+    if found is None:
+        return None
+    cells, d = found
+    px, py = grid.centre_of(*np.array(cells).T)
+    return Plan(np.stack([px, py], axis=1), cells[-1], d * grid.resolution_m)
+
+
+def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
+                     margin_m: float = 0.04, penalty: float = 3.0, min_cluster: int = 6,
+                     min_goal_m: float = 0.3, goal_room_m: float = 0.45,
+                     banned=()) -> Plan | None:
+    """The cheapest path from `start_xy` (the axle centre [m]) to the nearest frontier.
+
+    The path runs on the cells of `path_costs`. A goal is a frontier cell with at least
+    `goal_room_m` [m] of room (the robot turns there to look into the unknown), in a cluster
+    of at least `min_cluster` cells, at least `min_goal_m` [m] from the start, and not
+    within 0.5 m of a `banned` world point. None if no such frontier can be reached.
+    """
+    res = grid.resolution_m
+    start = tuple(int(v) for v in grid.cell_of(*start_xy))
+    cost, room = path_costs(grid, start, footprint, margin_m, penalty)
+    frontier = frontier_cells(grid.state) & (room >= goal_room_m)
     small = np.zeros_like(frontier)
     banned_cells = [grid.cell_of(x, y) for x, y in banned]
-    ban_r = 0.5 / res
-    min_goal_cells = min_goal_m / res
+    ban_r, min_goal_cells = 0.5 / res, min_goal_m / res
 
     def is_goal(r, c):
         if not frontier[r, c] or small[r, c]:
             return False
-        if math.hypot(r - r0, c - c0) < min_goal_cells:
+        if math.hypot(r - start[0], c - start[1]) < min_goal_cells:
             return False
         if any(math.hypot(r - br, c - bc) < ban_r for br, bc in banned_cells):
             return False
@@ -393,9 +414,14 @@ def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
             return False
         return True
 
-    found = nearest_goal_path(cost, start, is_goal)
-    if found is None:
-        return None
-    cells, d = found
-    px, py = grid.centre_of(*np.array(cells).T)
-    return Plan(np.stack([px, py], axis=1), cells[-1], d * res)
+    return to_plan(grid, nearest_goal_path(cost, start, is_goal))
+
+
+def plan_to_room(grid: ExplorationGrid, start_xy, footprint: Footprint,
+                 margin_m: float = 0.04, penalty: float = 3.0) -> Plan | None:
+    """The cheapest path from `start_xy` (the axle centre [m]) to the nearest cell with the
+    room a pivot needs, where the robot can turn on the spot for ever. None if none."""
+    start = tuple(int(v) for v in grid.cell_of(*start_xy))
+    cost, room = path_costs(grid, start, footprint, margin_m, penalty)
+    roomy = room >= footprint.turn_room_m
+    return to_plan(grid, nearest_goal_path(cost, start, lambda r, c: bool(roomy[r, c])))

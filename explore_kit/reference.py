@@ -2,29 +2,52 @@
 
 `results/` holds what `explore-kit reproduce` wrote with the paper preset (see
 results/manifest.json for the command, commit, seeds and versions). Notebooks load it in
-full mode instead of training for 20 minutes; `has_reference()` says whether it is there.
+full mode instead of training for hours; `has_reference()` says whether it is there.
+
+The environment variable `EXPLORE_KIT_RESULTS` points the notebooks (and everything else
+that reads `RESULTS_DIR`) at another reproduce folder, e.g. a small one made with
+`explore-kit reproduce --quick --seeds 0,1 --out /tmp/ref`:
+
+    EXPLORE_KIT_RESULTS=/tmp/ref jupyter lab notebooks/
+
+It is read once, when this module is imported.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-RESULTS_DIR = Path(__file__).resolve().parent.parent / "results"
-"""The top-level results/ folder of a checkout."""
+RESULTS_ENV_VAR = "EXPLORE_KIT_RESULTS"
+"""Environment variable: a reproduce folder to use instead of the checkout's results/."""
+
+RESULTS_DIR = (Path(os.environ[RESULTS_ENV_VAR]).expanduser().resolve()
+               if os.environ.get(RESULTS_ENV_VAR)
+               else Path(__file__).resolve().parent.parent / "results")
+"""The reference run: $EXPLORE_KIT_RESULTS if set, else the top-level results/ of a checkout."""
+
+REQUIRED_FILES = ("manifest.json", "summary.json", "compare.json")
+"""What a finished reference run of the current layout holds at its top level (compare.json:
+the kit's protocol, which older reproductions did not write)."""
 
 
 def has_reference() -> bool:
-    """True if results/ holds a finished reference run (its manifest and summary)."""
-    return (RESULTS_DIR / "manifest.json").is_file() and (RESULTS_DIR / "summary.json").is_file()
+    """True if RESULTS_DIR holds a finished reference run of the current layout: its manifest,
+    summary.json and compare.json, and the per-run tests/ folder of seed 0."""
+    return (all((RESULTS_DIR / name).is_file() for name in REQUIRED_FILES)
+            and (run_folder("curiosity", 0) / "tests").is_dir())
 
 
 def run_folder(reward: str, seed: int = 0) -> Path:
-    """results/<reward>_seed<seed>: log.csv, test.csv, best.pt of one reference run."""
+    """RESULTS_DIR/<reward>_seed<seed>: log.csv, validation.csv, best.pt, best_paper.pt, last.pt
+    and tests/ of one reference run."""
     return RESULTS_DIR / f"{reward}_seed{seed}"
 
 
 def policy_path(reward: str = "curiosity", seed: int = 0) -> Path:
-    """The best policy of a reference run (the longest training episode, as in the paper)."""
+    """The validation-selected policy of a reference run (`best.pt`): the greedy policy that
+    explored the most area on Map-1's validation starts. The paper's pick, the weights of the
+    longest training episode, is `best_paper.pt` in the same folder."""
     path = run_folder(reward, seed) / "best.pt"
     if not path.is_file():
         raise FileNotFoundError(

@@ -1,4 +1,5 @@
-"""Notebooks are committed without outputs, and each has the shape DESIGN.md gives them."""
+"""Notebooks are committed without outputs, and each has the kit's shape: exercises, and check
+cells that assert."""
 
 import json
 from pathlib import Path

@@ -69,7 +69,8 @@ def make_start_set(occ_map: OccupancyMap, n: int, seed: int, clearance_m: float,
     Each pose sits at the centre of a different free cell with no wall within `clearance_m`
     [m], and faces a heading drawn uniformly until the beam straight ahead is clear for at
     least `ahead_clear_m` [m] (cells where 100 draws fail are skipped). One generator seeded
-    with `seed` draws everything, so the same map and seed give the same set.
+    with `seed` draws everything, so the same map and seed give the same set. Values are
+    rounded to 6 decimals, as the start set file stores them.
     """
     rng = np.random.default_rng(seed)
     rows, cols = np.nonzero(occ_map.clear_cells(clearance_m))
@@ -85,7 +86,7 @@ def make_start_set(occ_map: OccupancyMap, n: int, seed: int, clearance_m: float,
                 poses.append((x, y, heading))
                 break
         if len(poses) == n:
-            return np.array(poses)
+            return np.round(np.array(poses), 6)  # as the CSV stores them
     raise ValueError(f"Map '{occ_map.name}' has room for only {len(poses)} start poses with "
                      f"{clearance_m} m clearance and {ahead_clear_m} m clear ahead; {n} asked.")
 

@@ -229,14 +229,21 @@ def git_commit() -> tuple[str | None, bool]:
 
 
 def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=None) -> Path:
-    """manifest.json: the command, commit (as `git_commit()` returns it when the run began),
-    seeds, config, package versions and wall time."""
+    """manifest.json: the command, commit (as `git_commit()` returns it when this call began),
+    seeds, config, package versions and wall time; every earlier call that worked on the same
+    folder (a cut run resumed) in `invocations`, and the commit each run trained at."""
     import sys
 
     commit, uncommitted = commit if commit is not None else git_commit()
+    command = ("explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
+               else " ".join(sys.argv))
+    path = out / "manifest.json"
+    earlier = json.loads(path.read_text()).get("invocations", []) if path.is_file() else []
+    made_by = {}
+    for run in sorted(out.glob(f"*_seed*/{MADE_BY_FILE}")):
+        made_by[run.parent.name] = json.loads(run.read_text())
     manifest = {
-        "command": "explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
-        else " ".join(sys.argv),
+        "command": command,
         "commit": commit,
         "uncommitted_changes": uncommitted,
         "seeds": list(seeds),
@@ -244,8 +251,11 @@ def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=N
         "versions": package_versions(),
         "wall_s": wall_s,
         "cpus": default_jobs(),
+        "invocations": earlier + [{"command": command, "commit": commit,
+                                   "uncommitted_changes": uncommitted, "wall_s": wall_s}],
+        "runs": made_by,
+        "run_train_s_total": sum(m.get("train_s", 0.0) for m in made_by.values()),
     }
-    path = out / "manifest.json"
     path.write_text(json.dumps(manifest, indent=2) + "\n")
     return path
 

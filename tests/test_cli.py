@@ -53,7 +53,7 @@ def test_reproduce_records_both_policies_with_the_side_by_side_layout(tmp_path, 
 
     out = tmp_path / "rep"
     code, printed = run(["reproduce", "--quick", "--seeds", "0", "--episodes", "2", "--jobs", "1",
-                         "--out", str(out)], capsys)
+                         "--maps", "map2", "--baselines", "spin", "--out", str(out)], capsys)
     assert code == 0 and "rerun " in printed.out
     rrd = out / "test_map2.rrd"
     assert {"curiosity", "extrinsic"} <= set(roots_in(rrd))

@@ -229,7 +229,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("reproduce", help="the paper: both rewards on Map-1, tests on Map-2")
     rep.add_argument("--quick", action="store_true", help="the quick preset (minutes)")
-    rep.add_argument("--seeds", type=_seeds, default=[0, 1, 2], help="e.g. 0,1,2")
+    rep.add_argument("--seeds", type=_seeds, default=list(range(10)),
+                     help="training seeds of each reward, e.g. 0,1,2 or 0-9 (default 0-9)")
     rep.add_argument("--episodes", type=_positive_int, help="default: the preset's")
     rep.add_argument("--out", default="runs/reproduce")
     rep.add_argument("--jobs", type=_positive_int, help="parallel processes (default: one per core)")

@@ -152,7 +152,11 @@ def default_jobs() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
-def reproduce(out_dir="runs/reproduce", seeds=(0, 1, 2), config: TrainConfig | None = None,
+DEFAULT_SEEDS = tuple(range(10))
+"""Training seeds per reward: ten, so that intervals over seeds can decide something."""
+
+
+def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig | None = None,
               jobs: int | None = None, progress: bool = True, overwrite: bool = False,
               resume: bool = False, recorder_factory=None, maps=TEST_MAPS,
               baselines=BASELINE_NAMES) -> dict:

@@ -109,6 +109,20 @@ def sb3_dqn_steps_per_s(n_steps: int = 4000, seed: int = 0) -> float | None:
     return _rate(n_steps, seconds)
 
 
+def frontier_steps_per_s(n_starts: int = 5, map_name: str = "map2") -> float:
+    """Env steps per second [1/s] of the frontier explorer (`baselines.FrontierPolicy`), its
+    mapping, planning and safety checks included, over the first `n_starts` poses of the
+    map's fixed test start set (one episode of at most 400 steps each)."""
+    from .baselines import FrontierPolicy
+    from .evaluation import load_start_set, run_on_starts
+
+    starts = load_start_set(map_name)[:n_starts]
+    start = time.perf_counter()
+    results = run_on_starts(FrontierPolicy(), map_name, starts)
+    seconds = time.perf_counter() - start
+    return _rate(sum(r.row["steps"] for r in results), seconds)
+
+
 def rerun_overhead_pct(episodes: int = 10, repeats: int = 5, seed: int = 0) -> float:
     """Extra time [%] of a Map-2 evaluation with every step logged to a .rrd file, against
     the same evaluation (same seed, so the same steps) with no logging.
@@ -162,6 +176,7 @@ def run(quick: bool = False) -> dict:
         results["sb3_dqn_steps_per_s"] = sb3
         results["ours_vs_sb3"] = results["train_steps_per_s_curiosity"] / sb3
     results["rerun_overhead_pct"] = rerun_overhead_pct(2 if quick else 10, 1 if quick else 5)
+    results["frontier_steps_per_s"] = frontier_steps_per_s(1 if quick else 5)
     return results
 
 
@@ -172,6 +187,7 @@ TARGETS = {
     "train_steps_per_s_curiosity": (">=", 600),
     "ours_vs_sb3": (">=", 1.5),
     "rerun_overhead_pct": ("<=", 10),
+    "frontier_steps_per_s": (">=", 200),
 }
 
 

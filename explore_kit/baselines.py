@@ -115,33 +115,33 @@ class WallFollowerPolicy(Policy):
     """A right-hand wall follower (left-hand with `side="left"`), from the scan alone.
 
     Turn away from the wall when something is ahead within `front_m` [m] or the wall is
-    nearer than `near_m` [m]; turn towards it when it is farther than `far_m` [m] (or gone);
-    else drive forward. Distances are taken from the scan's hits in the robot's frame: ahead
-    is the strip as wide as the body, the side is the half-plane beside it.
+    nearer than `near_m` [m]; turn towards it when it is farther than `far_m` [m] but
+    nearer than `lost_m` [m]; else drive forward (along the wall, or on to find one).
+    Distances come from the scan's hits in the robot's frame: ahead is the strip a little
+    wider than the body, the wall is the nearest hit beside it, on the chosen side.
     """
 
     name = "wall"
 
     def __init__(self, config: EnvConfig | None = None, side: str = "right",
-                 near_m: float = 0.45, far_m: float = 0.75, front_m: float = 0.75):
+                 near_m: float = 0.45, far_m: float = 0.75, lost_m: float = 1.0,
+                 front_m: float = 0.75):
         if side not in ("right", "left"):
             raise ValueError(f"side must be 'right' or 'left', got {side!r}.")
         self.config = config if config is not None else EnvConfig()
         self.sign = -1.0 if side == "right" else 1.0  # the wall's side, as the sign of y
         self.toward, self.away = (RIGHT, LEFT) if side == "right" else (LEFT, RIGHT)
-        self.near, self.far, self.front = near_m, far_m, front_m
+        self.near, self.far, self.lost, self.front = near_m, far_m, lost_m, front_m
         self.half_width = Footprint.from_urdf(self.config.robot_urdf).half_width_m + 0.1
 
     def act(self, obs, pose) -> int:
         pts = scan_points(obs, self.config)
         ahead = pts[np.abs(pts[:, 1]) < self.half_width, 0]
         beside = pts[(pts[:, 1] * self.sign > 0) & (pts[:, 0] < self.far), 1] * self.sign
-        if ahead.size and ahead.min() < self.front:
-            return self.away
         wall = beside.min() if beside.size else math.inf
-        if wall < self.near:
+        if (ahead.size and ahead.min() < self.front) or wall < self.near:
             return self.away
-        if wall > self.far:
+        if self.far < wall < self.lost:
             return self.toward
         return FORWARD
 

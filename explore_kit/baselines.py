@@ -27,8 +27,8 @@ import numpy as np
 import torch
 
 from .config import EnvConfig
-from .frontier import (ExplorationGrid, Footprint, frontier_cells, plan_to_frontier, plan_to_room,
-                       predict_poses)
+from .frontier import (ExplorationGrid, Footprint, frontier_cells, plan_to_frontier, plan_to_point,
+                       plan_to_room, predict_poses)
 from .sim import FORWARD, LEFT, RIGHT, beam_angles_rad
 
 
@@ -224,6 +224,9 @@ class FrontierPolicy(Policy):
             return True
         return False
 
+    def _given_up(self) -> bool:
+        return bool(self.banned) and self.banned[-1] == self.goal
+
     def _still_frontier(self) -> bool:
         row, col = self.grid.cell_of(*self.goal)
         window = self.grid.state[max(row - 1, 0):row + 2, max(col - 1, 0):col + 2]
@@ -232,7 +235,12 @@ class FrontierPolicy(Policy):
     def _replan(self, centre) -> None:
         old_goal = self.goal
         self.since_plan, self.turning = 0, None
-        self.plan = plan_to_frontier(self.grid, centre, self.footprint, banned=self.banned)
+        self.plan = None
+        if self.look is not None and self._still_frontier() and not self._given_up():
+            # The goal is still worth seeing: a fresh path to it on the grown map.
+            self.plan = plan_to_point(self.grid, centre, self.goal, self.footprint)
+        if self.plan is None:
+            self.plan = plan_to_frontier(self.grid, centre, self.footprint, banned=self.banned)
         if self.plan is None:  # nothing left to explore that can be reached
             self.plan = plan_to_room(self.grid, centre, self.footprint)
             self.goal = None if self.plan is None else tuple(self.plan.path_m[-1])

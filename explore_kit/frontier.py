@@ -313,38 +313,48 @@ def cell_costs(clearance: np.ndarray, block_m: float, prefer_m: float, penalty: 
     return cost
 
 
-def nearest_goal_path(cost: np.ndarray, start: tuple[int, int], is_goal) -> tuple[list, float] | None:
+def octile_cells(a: tuple[int, int], b: tuple[int, int]) -> float:
+    """Length [cells] of the shortest 8-neighbour path between two cells on an open grid."""
+    dr, dc = abs(a[0] - b[0]), abs(a[1] - b[1])
+    return max(dr, dc) + (math.sqrt(2) - 1) * min(dr, dc)
+
+
+def nearest_goal_path(cost: np.ndarray, start: tuple[int, int], is_goal,
+                      heuristic=None) -> tuple[list, float] | None:
     """Dijkstra from `start` over the cells of finite `cost` (8 neighbours, diagonal steps
     √2 long); stops at the first cell popped for which `is_goal(row, col)` is true.
 
     Returns (the cells from start to goal, the path cost [cells]) or None. Stopping at the
-    first goal is what makes the explorer's "nearest frontier" cheap to find.
+    first goal is what makes the explorer's "nearest frontier" cheap to find. With a
+    `heuristic(row, col)` that never overestimates the cost left to a goal, this is A*.
     """
     rows, cols = cost.shape
-    flat = cost.ravel().tolist()
-    best = {start[0] * cols + start[1]: 0.0}
+    width = cols + 2  # the grid gets a border of infinite cost: no bounds checks below
+    flat = np.pad(cost, 1, constant_values=np.inf).ravel().tolist()
+    h = heuristic or (lambda r, c: 0.0)
+    first = (start[0] + 1) * width + start[1] + 1
+    best = [math.inf] * len(flat)
+    best[first] = 0.0
     parent = {}
-    heap = [(0.0, start[0] * cols + start[1])]
-    steps = [(dr * cols + dc, dr, dc, length) for dr, dc, length in NEIGHBOURS]
+    heap = [(h(*start), 0.0, first)]  # (cost + heuristic, cost, cell)
+    steps = [(dr * width + dc, length) for dr, dc, length in NEIGHBOURS]
     while heap:
-        d, i = heapq.heappop(heap)
+        _, d, i = heapq.heappop(heap)
         if d > best[i]:
-            continue  # a stale entry: this cell was reached more cheaply
-        r, c = divmod(i, cols)
+            continue  # a stale entry: this cell was reached more cheaply since
+        r, c = i // width - 1, i % width - 1
         if is_goal(r, c):
             path = [i]
             while path[-1] in parent:
                 path.append(parent[path[-1]])
-            return [divmod(j, cols) for j in reversed(path)], d
-        for delta, dr, dc, length in steps:
-            if not (0 <= r + dr < rows and 0 <= c + dc < cols):
-                continue
+            return [(j // width - 1, j % width - 1) for j in reversed(path)], d
+        for delta, length in steps:
             j = i + delta
             nd = d + length * flat[j]
-            if nd < best.get(j, math.inf):
+            if nd < best[j]:
                 best[j] = nd
                 parent[j] = i
-                heapq.heappush(heap, (nd, j))
+                heapq.heappush(heap, (nd + h(j // width - 1, j % width - 1) if heuristic else nd, nd, j))
     return None
 
 
@@ -415,6 +425,19 @@ def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
         return True
 
     return to_plan(grid, nearest_goal_path(cost, start, is_goal))
+
+
+def plan_to_point(grid: ExplorationGrid, start_xy, goal_xy, footprint: Footprint,
+                  margin_m: float = 0.04, penalty: float = 3.0) -> Plan | None:
+    """The cheapest path from `start_xy` to the cell of `goal_xy` (world points [m]), on the
+    cells of `path_costs`; None if it cannot be reached."""
+    start = tuple(int(v) for v in grid.cell_of(*start_xy))
+    goal = tuple(int(v) for v in grid.cell_of(*goal_xy))
+    cost, _ = path_costs(grid, start, footprint, margin_m, penalty)
+    if not (0 <= goal[0] < cost.shape[0] and 0 <= goal[1] < cost.shape[1]) or np.isinf(cost[goal]):
+        return None
+    return to_plan(grid, nearest_goal_path(cost, start, lambda r, c: (r, c) == goal,
+                                           heuristic=lambda r, c: octile_cells((r, c), goal)))
 
 
 def plan_to_room(grid: ExplorationGrid, start_xy, footprint: Footprint,

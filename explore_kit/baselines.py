@@ -21,14 +21,15 @@ They see what the robot sees, the scan and its own pose, never the true map.
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
 import torch
 
 from .config import EnvConfig
-from .frontier import (ExplorationGrid, Footprint, frontier_cells, plan_to_frontier, plan_to_point,
-                       plan_to_room, predict_poses)
+from .frontier import (UNKNOWN, ExplorationGrid, Footprint, frontier_cells, plan_to_frontier,
+                       plan_to_point, plan_to_room, predict_poses)
 from .sim import FORWARD, LEFT, RIGHT, beam_angles_rad
 
 
@@ -103,8 +104,8 @@ class ReflexPolicy(Policy):
 
 
 def scan_points(obs: np.ndarray, config: EnvConfig, within_m: float = 5.0) -> np.ndarray:
-    """The scan's hits (n, 2) [m] in the robot's frame (x ahead, y left), the nearer than
-    `within_m`; beams that hit nothing are left out."""
+    """The scan's hits (n, 2) [m] in the robot's frame (x ahead, y left), those nearer than
+    `within_m` [m]; beams that hit nothing are left out."""
     dist = np.asarray(obs, dtype=np.float64) * config.max_range_m
     keep = (obs < 1.0) & (dist < within_m)
     angles = beam_angles_rad(config)[keep]
@@ -154,14 +155,19 @@ def wrap_angle(a: float) -> float:
 class FrontierPolicy(Policy):
     """Frontier exploration (Yamauchi 1997) with the robot's three actions.
 
-    Every step: add the scan to its own grid (`ExplorationGrid`); replan if the goal was
-    reached, has become known, or `replan_every` steps have passed (`plan_to_frontier`: the
-    nearest frontier by path cost, on the known grid kept clear of walls by the body); steer
-    towards a point `lookahead_m` [m] along the path (turn until the heading is within
-    `aligned_deg`, drive while it is within `off_course_deg`); and veto any action after
-    which the body could not go on clear of the walls for `horizon` steps, by the scan and
-    the grid's walls (`_safe`). With no frontier left to reach, it goes to the nearest spot
-    with room to turn (`plan_to_room`) and turns there, looking around.
+    Every step it
+    1. adds the scan to its own grid (`ExplorationGrid`), from the scan and pose only;
+    2. picks a new goal when the goal has been seen, reached, or not come nearer for
+       `patience` steps: the nearest frontier by path cost on the known grid, kept clear of
+       walls by the body (`plan_to_frontier`); every `replan_every` steps it replans the
+       path to the same goal on the grown map (`plan_to_point`);
+    3. steers towards the path point `lookahead_m` [m] ahead: turns until the heading is
+       within `aligned_deg` of it, drives while it stays within `off_course_deg`; at the
+       goal it turns to face the unknown beyond it;
+    4. vetoes any action after which the body could not go on clear of the walls, by the
+       current scan and the grid's walls, for `horizon` steps (`_safe`).
+    With no frontier left to reach it goes to the nearest spot with room to turn
+    (`plan_to_room`) and turns there, looking around.
     """
 
     name = "frontier"
@@ -225,6 +231,7 @@ class FrontierPolicy(Policy):
         return False
 
     def _given_up(self) -> bool:
+        """Was the current goal just given up on (banned)?"""
         return bool(self.banned) and self.banned[-1] == self.goal
 
     def _still_frontier(self) -> bool:
@@ -233,22 +240,20 @@ class FrontierPolicy(Policy):
         return bool(frontier_cells(window).any())
 
     def _replan(self, centre) -> None:
-        old_goal = self.goal
         self.since_plan, self.turning = 0, None
-        self.plan = None
+        old_goal, plan = self.goal, None
         if self.look is not None and self._still_frontier() and not self._given_up():
             # The goal is still worth seeing: a fresh path to it on the grown map.
-            self.plan = plan_to_point(self.grid, centre, self.goal, self.footprint)
-        if self.plan is None:
-            self.plan = plan_to_frontier(self.grid, centre, self.footprint, banned=self.banned)
-        if self.plan is None:  # nothing left to explore that can be reached
-            self.plan = plan_to_room(self.grid, centre, self.footprint)
-            self.goal = None if self.plan is None else tuple(self.plan.path_m[-1])
-            self.look = None
-            return
-        self.goal = tuple(self.plan.path_m[-1])
-        self.look = self._into_unknown(self.goal)
-        if old_goal is None or math.dist(old_goal, self.goal) > 0.5:
+            plan = plan_to_point(self.grid, centre, self.goal, self.footprint)
+        if plan is None:
+            plan = plan_to_frontier(self.grid, centre, self.footprint, banned=self.banned)
+        exploring = plan is not None
+        if not exploring:  # nothing left to explore that can be reached
+            plan = plan_to_room(self.grid, centre, self.footprint)
+        self.plan = plan
+        self.goal = None if plan is None else tuple(plan.path_m[-1])
+        self.look = self._into_unknown(self.goal) if exploring else None
+        if self.goal is not None and (old_goal is None or math.dist(old_goal, self.goal) > 0.5):
             self.best_gap, self.stalled = math.inf, 0  # a new goal: a new watch on progress
 
     def _into_unknown(self, goal) -> tuple[float, float]:
@@ -256,7 +261,9 @@ class FrontierPolicy(Policy):
         row, col = (int(v) for v in self.grid.cell_of(*goal))
         k = round(1.0 / self.grid.resolution_m)
         r0, c0 = max(row - k, 0), max(col - k, 0)
-        rows, cols = np.nonzero(self.grid.state[r0:row + k + 1, c0:col + k + 1] < 0)
+        rows, cols = np.nonzero(self.grid.state[r0:row + k + 1, c0:col + k + 1] == UNKNOWN)
+        if len(rows) == 0:
+            return goal
         dx, dy = (cols + c0 - col).mean(), (rows + r0 - row).mean()
         norm = math.hypot(dx, dy) or 1.0
         return goal[0] + dx / norm, goal[1] + dy / norm
@@ -269,15 +276,17 @@ class FrontierPolicy(Policy):
         return wrap_angle(math.atan2(point[1] - centre[1], point[0] - centre[0]) - pose[2])
 
     def _aim(self, centre) -> tuple[float, float] | None:
-        """The path point `lookahead_m` beyond the path cell nearest the robot; once the
-        goal is that close, the point into the unknown (None at a spot to turn on)."""
+        """The point to steer to: the first path point `lookahead_m` [m] from the robot,
+        past the path point nearest it. Nearer the goal than that: the point into the
+        unknown beyond a frontier goal, or None on reaching a spot with room to turn."""
         path = self.plan.path_m
         nearest = int(np.argmin(np.hypot(*(path - centre).T)))
         ahead = np.flatnonzero(np.hypot(*(path[nearest:] - centre).T) >= self.lookahead)
-        if len(ahead) == 0:
-            return self.look if self.look is not None or math.dist(centre, self.goal) < self.reached \
-                else self.goal
-        return tuple(path[nearest + ahead[0]])
+        if len(ahead):
+            return tuple(path[nearest + ahead[0]])
+        if self.look is not None:
+            return self.look
+        return None if math.dist(centre, self.goal) < self.reached else self.goal
 
     def _steer(self, pose, centre) -> int:
         aim = None if self.plan is None else self._aim(centre)
@@ -317,8 +326,9 @@ class FrontierPolicy(Policy):
 
     def _clear_run(self, pose, action, scan, walls) -> int:
         """How many steps, up to `horizon`, the body stays clear of the wall points if the
-        robot takes `action` for two steps and then goes on in the best of four ways: keep
-        the action, drive forward, or turn either way.
+        robot takes `action` for two steps and then goes on in the best way: after a drive,
+        drive on or turn either way; after a turn, turn on or drive (turning back would
+        only creep forward).
 
         The robot is still carrying out its last action for about a step (the lag), so that
         step comes first. Asking for a way on, not just two clear steps, keeps a turn or a
@@ -358,4 +368,4 @@ def make_baseline(name: str, config: EnvConfig | None = None) -> Policy:
     if name not in BASELINES:
         raise ValueError(f"Unknown baseline {name!r}: use one of {', '.join(map(repr, BASELINES))}.")
     cls = BASELINES[name]
-    return cls(config) if cls in (ReflexPolicy, WallFollowerPolicy, FrontierPolicy) else cls()
+    return cls(config) if "config" in inspect.signature(cls).parameters else cls()

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import EnvConfig
-from .sim import FORWARD, LEFT, RIGHT, beam_angles_rad, read_robot_spec, robot_urdf_path
+from .sim import FORWARD, LEFT, beam_angles_rad, read_robot_spec, robot_urdf_path
 
 UNKNOWN, FREE, OCCUPIED = -1, 0, 1
 """Cell states of an `ExplorationGrid` (int8)."""

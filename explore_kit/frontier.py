@@ -4,7 +4,9 @@ autonomous exploration").
 The explorer knows nothing but its scans and its odometry pose. From them it builds its own
 occupancy grid (`ExplorationGrid`: unknown / free / occupied cells), finds the frontiers
 (free cells next to unknown ones), and plans the cheapest path to the nearest frontier on the
-known free cells, kept away from walls by the robot's size (`plan_to_frontier`).
+known free cells, kept away from walls by the robot's size (`plan_to_frontier`, Dijkstra
+stopped at the first frontier it reaches). `plan_to_point` replans the path to a goal
+already chosen (A*), `plan_to_room` finds a spot where the robot can turn on the spot.
 
 The robot's size matters twice, and both come from `Footprint`:
 
@@ -290,12 +292,10 @@ def cluster_size(frontier: np.ndarray, row: int, col: int, enough: int) -> tuple
 
 @dataclass
 class Plan:
-    """A path to a frontier: world points [m] from the robot's cell to the goal cell."""
+    """A path: world points [m] from the robot's cell to the goal cell."""
 
     path_m: np.ndarray
     """float (n, 2): cell centres [m], first the robot's cell, last the goal."""
-    goal_cell: tuple[int, int]
-    """The goal frontier cell (row, col) in the grid it was planned on."""
     cost_m: float
     """Path cost [m]: length, with the cells close to walls counted longer."""
 
@@ -354,7 +354,8 @@ def nearest_goal_path(cost: np.ndarray, start: tuple[int, int], is_goal,
             if nd < best[j]:
                 best[j] = nd
                 parent[j] = i
-                heapq.heappush(heap, (nd + h(j // width - 1, j % width - 1) if heuristic else nd, nd, j))
+                key = nd + h(j // width - 1, j % width - 1) if heuristic else nd  # A*: + heuristic
+                heapq.heappush(heap, (key, nd, j))
     return None
 
 
@@ -388,7 +389,7 @@ def to_plan(grid: ExplorationGrid, found) -> Plan | None:
         return None
     cells, d = found
     px, py = grid.centre_of(*np.array(cells).T)
-    return Plan(np.stack([px, py], axis=1), cells[-1], d * grid.resolution_m)
+    return Plan(np.stack([px, py], axis=1), d * grid.resolution_m)
 
 
 def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,

@@ -9,7 +9,8 @@ from explore_kit.config import EnvConfig
 from explore_kit.env import ExploreEnv
 from explore_kit.evaluation import load_start_set, run_test_episode
 from explore_kit.frontier import (FREE, OCCUPIED, UNKNOWN, ExplorationGrid, Footprint,
-                                  clearance_m, frontier_cells, nearest_goal_path, predict_poses)
+                                  clearance_m, frontier_cells, nearest_goal_path, plan_to_frontier,
+                                  plan_to_point, plan_to_room, predict_poses)
 from explore_kit.maps import OccupancyMap
 from explore_kit.sim import FORWARD, LEFT, RIGHT
 from conftest import square_room
@@ -212,6 +213,30 @@ def test_clearance_frontiers_and_nearest_goal_path():
     assert all(np.isfinite(cost[c]) for c in cells)
     assert length == pytest.approx(6 * math.sqrt(2) + 2)  # 3 diagonals and 1 step, twice
     assert nearest_goal_path(cost, (0, 0), lambda r, c: False) is None
+
+
+def test_planners_on_a_grid_of_worked_out_scans():
+    config, fp = EnvConfig(), Footprint.from_urdf()
+    grid = ExplorationGrid(config, resolution_m=0.1)
+    grid.update((0.0, 0.0, 0.0), wall_ranges(1.6, config))  # free from x = 0 to the wall at 1.6
+    plan = plan_to_frontier(grid, (0.0, 0.0), fp)
+    goal = tuple(plan.path_m[-1])
+    assert frontier_cells(grid.state)[grid.cell_of(*goal)]
+    start_cell = grid.centre_of(*grid.cell_of(0.0, 0.0))
+    assert math.dist(goal, start_cell) >= 0.3 - 1e-9 and plan.cost_m >= 0.3 - 1e-9
+    # Every path cell is known free and clear of the wall by the body.
+    assert all(grid.state[grid.cell_of(px, py)] == FREE for px, py in plan.path_m)
+    assert plan.path_m[:, 0].max() < 1.6 - fp.body_radius_m
+    other = plan_to_frontier(grid, (0.0, 0.0), fp, banned=[goal])
+    assert math.dist(tuple(other.path_m[-1]), goal) >= 0.5
+    # A* to a chosen point ends there; an unknown point cannot be reached.
+    to_point = plan_to_point(grid, (0.0, 0.0), (0.5, 1.0), fp)
+    assert grid.cell_of(*to_point.path_m[-1]) == grid.cell_of(0.5, 1.0)
+    assert plan_to_point(grid, (0.0, 0.0), (-1.0, 0.0), fp) is None
+    # 0.35 m from the wall there is no room to turn: go back to where there is.
+    room = plan_to_room(grid, (1.25, 0.0), fp)
+    assert 1.6 - room.path_m[-1][0] >= fp.turn_room_m - 0.1
+    assert plan_to_room(grid, (0.2, 0.0), fp).path_m.shape == (1, 2)  # room right here
 
 
 # --- the frontier explorer in the simulator ----------------------------------------------------

@@ -7,6 +7,7 @@ section "Choices and departures from the paper".
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass, field, replace
 
@@ -125,6 +126,21 @@ class TrainConfig:
     def to_dict(self) -> dict:
         """All fields as plain Python values (for manifests and recording properties)."""
         return asdict(self)
+
+
+def from_dict(values: dict) -> TrainConfig:
+    """A TrainConfig from its `to_dict()` form, as config.json and manifest.json store it
+    (lists become tuples again). ValueError naming the field if one is unknown."""
+    def fields(cls, sub: dict) -> dict:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(sub) - known
+        if unknown:
+            raise ValueError(f"Unknown {cls.__name__} field {sorted(unknown)[0]!r} in a stored config.")
+        return {k: tuple(v) if isinstance(v, list) else v for k, v in sub.items()}
+
+    nested = {"env": EnvConfig, "agent": AgentConfig, "curiosity": CuriosityConfig}
+    top = fields(TrainConfig, {k: v for k, v in values.items() if k not in nested})
+    return TrainConfig(**top, **{k: cls(**fields(cls, values.get(k, {}))) for k, cls in nested.items()})
 
 
 def paper() -> TrainConfig:

@@ -217,6 +217,21 @@ def package_versions() -> dict:
     return versions
 
 
+VERSION_KEYS = ("python", "torch", "numpy", "pybullet")
+"""What can change the numbers of a run with the same seed: results are bit for bit the same
+only with the same versions of these."""
+
+
+def versions_differ(out_dir) -> dict:
+    """{package: (saved, now)} where out_dir/manifest.json's versions differ from this
+    machine's (empty: a rerun here gives the same numbers, bit for bit)."""
+    manifest = Path(out_dir) / "manifest.json"
+    if not manifest.is_file():
+        return {}
+    saved, now = json.loads(manifest.read_text())["versions"], package_versions()
+    return {k: (saved.get(k), now.get(k)) for k in VERSION_KEYS if saved.get(k) != now.get(k)}
+
+
 def git_commit() -> tuple[str | None, bool]:
     """The checkout's commit, and whether library or map files have uncommitted changes."""
     import subprocess
@@ -323,10 +338,10 @@ def kit_policies(out_dir, seeds, baselines=BASELINE_NAMES):
     return specs
 
 
-def kit_report(out: Path, seeds, config: TrainConfig, maps=TEST_MAPS, baselines=BASELINE_NAMES) -> dict:
-    """The kit's protocol from the test files reproduce wrote, through `compare.report`;
-    writes compare.md/.csv/.json and the coverage and bar figures of every map into `out`."""
-    from .compare import outcome, report, write_report
+def kit_outcomes(out, seeds, maps=TEST_MAPS, baselines=BASELINE_NAMES):
+    """(policies, {(label, map): compare.Outcome}) read from the test files reproduce wrote:
+    what `compare.run_compare` would give for `kit_policies`, without running anything."""
+    from .compare import outcome
     from .evaluation import load_results
 
     def episodes(path):
@@ -340,6 +355,15 @@ def kit_report(out: Path, seeds, config: TrainConfig, maps=TEST_MAPS, baselines=
             files = ([baseline_results_file(out, spec.baseline, map_name)] if spec.baseline is not None
                      else [results_file(f, map_name) for f in spec.files])
             outcomes[(spec.label, map_name)] = outcome([episodes(f) for f in files])
+    return specs, outcomes
+
+
+def kit_report(out: Path, seeds, config: TrainConfig, maps=TEST_MAPS, baselines=BASELINE_NAMES) -> dict:
+    """The kit's protocol from the test files reproduce wrote, through `compare.report`;
+    writes compare.md/.csv/.json and the coverage and bar figures of every map into `out`."""
+    from .compare import report, write_report
+
+    specs, outcomes = kit_outcomes(out, seeds, maps, baselines)
     result = report(outcomes, specs, maps, config.env)
     write_report(out, result, outcomes, specs, maps)
     return result

@@ -35,9 +35,13 @@ def snapshot(env: ExploreEnv, reward: float = 0.0) -> Frame:
                  env.coverage.explored.copy(), env.coverage.area_m2, reward)
 
 
-def record_episode(env: ExploreEnv, act, seed: int | None = None) -> list[Frame]:
-    """Play one episode with `act(obs) -> action` and keep every step as a Frame."""
-    obs, _ = env.reset(seed=seed)
+def record_episode(env: ExploreEnv, act, seed: int | None = None, pose=None) -> list[Frame]:
+    """Play one episode with `act(obs) -> action` and keep every step as a Frame.
+
+    `pose` (x [m], y [m], heading [rad]), e.g. a row of a fixed start set, sets the start;
+    else the env draws one from `seed`."""
+    options = None if pose is None else {"pose": tuple(float(v) for v in pose)}
+    obs, _ = env.reset(seed=seed, options=options)
     frames = [snapshot(env)]
     while True:
         obs, reward, terminated, truncated, _ = env.step(act(obs))

@@ -12,7 +12,7 @@ import pytest
 
 from explore_kit.config import paper
 from explore_kit.reference import RESULTS_DIR, has_reference
-from explore_kit.reproduce import package_versions
+from explore_kit.reproduce import versions_differ
 from explore_kit.train import train
 
 EPISODES = 6
@@ -35,10 +35,7 @@ def test_reference_run_used_the_paper_preset():
 
 @pytest.mark.parametrize("reward", ["extrinsic", "curiosity"])
 def test_first_episodes_match_the_reference_run(tmp_path, reward):
-    saved = manifest()["versions"]
-    now = package_versions()
-    differ = {k: (saved.get(k), now.get(k)) for k in ("python", "torch", "numpy", "pybullet")
-              if saved.get(k) != now.get(k)}
+    differ = versions_differ(RESULTS_DIR)
     if differ:
         pytest.skip(f"versions differ from results/manifest.json: {differ}")
     train(replace(paper(), episodes=EPISODES), reward=reward, seed=0, out_dir=tmp_path, progress=False)

@@ -164,3 +164,14 @@ def test_random_baseline_collides_within_a_few_dozen_steps_on_map1():
     rows = random_policy_baseline("map1", episodes=20, seed=0)
     mean = sum(r["steps"] for r in rows) / len(rows)
     assert 10 < mean < 120
+
+
+def test_a_stored_config_reads_back_and_an_unknown_field_is_refused():
+    import json
+
+    from explore_kit.config import from_dict, paper
+
+    stored = json.loads(json.dumps(paper().to_dict()))  # as config.json holds it
+    assert from_dict(stored) == paper()
+    with pytest.raises(ValueError, match="Unknown AgentConfig field 'gama'"):
+        from_dict({**stored, "agent": {**stored["agent"], "gama": 0.9}})

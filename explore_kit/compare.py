@@ -267,7 +267,9 @@ def report(outcomes: dict, policies: list[PolicySpec], maps, config: EnvConfig |
     return {
         "maps": [{"map": str(m), "free_m2": bounds[str(m)]["free_m2"],
                   "reachable_m2": bounds[str(m)]["reachable_m2"],
-                  "visible_m2": bounds[str(m)]["visible_m2"]} for m in maps],
+                  "visible_m2": bounds[str(m)]["visible_m2"],
+                  "visible_turning_m2_mean": bounds[str(m)]["visible_turning_m2_mean"]}
+                 for m in maps],
         "rows": [summary_row(p.label, m, outcomes[(p.label, m)], bounds[str(m)])
                  for m in maps for p in policies],
         "comparisons": [c for m in maps for c in comparisons(outcomes, policies, m)],
@@ -280,7 +282,8 @@ def markdown(result: dict) -> str:
     for info in result["maps"]:
         m = info["map"]
         lines += [f"### {m}: free {info['free_m2']:.1f} m², reachable {info['reachable_m2']:.1f} m², "
-                  f"visible from there (the bound) {info['visible_m2']:.1f} m²", "",
+                  f"visible from there (the bound) {info['visible_m2']:.1f} m²; without passing a gap "
+                  f"too narrow to turn in, {info['visible_turning_m2_mean']:.1f} m² (mean over starts)", "",
                   "| policy | seeds | episodes | explored m², mean [95 % CI] | IQM over seeds [95 % CI] "
                   "| % of bound | at 100 / 200 steps | collisions | mean steps |",
                   "|---|---|---|---|---|---|---|---|---|"]

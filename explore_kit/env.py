@@ -14,8 +14,11 @@ import numpy as np
 
 from .config import EnvConfig
 from .coverage import CoverageGrid
-from .maps import OccupancyMap, load_map
+from .maps import OccupancyMap, check_start, load_map, resolve_map_path
 from .sim import World
+
+BEFORE_RESET = "Cannot call env.step() before calling env.reset()"
+"""gymnasium's own words (the OrderEnforcing wrapper's ResetNeeded)."""
 
 
 def extrinsic_reward(collided: bool, config: EnvConfig) -> float:
@@ -40,7 +43,10 @@ class ExploreEnv(gym.Env):
     `map` is a built-in name ("map1", "map2", "real/tb3_sandbox", ...), a YAML path or an
     OccupancyMap. `info` of reset and step holds `pose` (x [m], y [m], heading [rad]),
     `collided`, `coverage` (explored fraction of free cells), `coverage_m2` and `step`.
-    `reset(options={"pose": (x, y, heading)})` starts from a given pose.
+    `reset(options={"pose": (x, y, heading)})` starts from a given pose. `step` before the
+    first `reset`, or after an episode ended (terminated or truncated), raises
+    gymnasium.error.ResetNeeded. The map's `start` is checked against the robot's body and
+    config.start_clearance_m (`maps.check_start`) the first time an episode starts from it.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
@@ -51,6 +57,10 @@ class ExploreEnv(gym.Env):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}.")
         self.config = config if config is not None else EnvConfig()
         self.map = load_map(map)
+        self._map_source = (f"Map '{self.map.name}'" if isinstance(map, OccupancyMap)
+                            else f"Map file '{resolve_map_path(map)}'")
+        self._start_checked = False
+        self._reset_needed: str | None = BEFORE_RESET  # why step() is refused, or None
         self.render_mode = render_mode
         self.world = World(self.map, self.config, gui=render_mode == "human")
         self.coverage = CoverageGrid(self.map, self.world.beam_angles, self.config.max_range_m)
@@ -62,21 +72,30 @@ class ExploreEnv(gym.Env):
         self.collided = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._reset_needed = BEFORE_RESET  # until this reset has finished
         super().reset(seed=seed)
         pose = (options or {}).get("pose")
         if pose is None:
             if self.config.random_start or self.map.start is None:
                 pose = self.map.sample_free_pose(self.np_random, self.config.start_clearance_m)
             else:
+                if not self._start_checked:
+                    robot = self.world.robot
+                    check_start(self.map, robot.body_length_m, robot.body_width_m,
+                                self.config.start_clearance_m, self._map_source)
+                    self._start_checked = True
                 pose = self.map.start
         self.world.reset_robot(*pose)
         self.steps = 0
         self.collided = False
         self.coverage.reset()
         self._observe()
+        self._reset_needed = None
         return self.ranges.copy(), self._info()
 
     def step(self, action):
+        if self._reset_needed is not None:
+            raise gym.error.ResetNeeded(self._reset_needed)
         self.world.step(check_action(action))
         self.steps += 1
         self.collided = self.world.in_collision()
@@ -84,6 +103,11 @@ class ExploreEnv(gym.Env):
         reward = extrinsic_reward(self.collided, self.config)
         terminated = self.collided
         truncated = not terminated and self.steps >= self.config.max_steps
+        if terminated or truncated:
+            end = (f"a collision at step {self.steps}" if terminated
+                   else f"truncated at max_steps={self.config.max_steps}")
+            self._reset_needed = (f"Cannot call env.step() after the episode ended ({end}): "
+                                  f"call env.reset() first")
         return self.ranges.copy(), reward, terminated, truncated, self._info()
 
     def _observe(self) -> None:

@@ -88,6 +88,7 @@ def test_same_seed_gives_same_trajectory():
 @pytest.mark.parametrize("map_name", ["map1", "map2"])
 def test_a_seeded_reset_forgets_the_history_before_it(map_name):
     env = ExploreEnv(map_name)
+    env.reset()  # step() needs a reset first
     rng = np.random.default_rng(0)
     outcomes = set()
     for _ in range(25):
@@ -153,3 +154,86 @@ def test_scan_points_lie_on_walls():
 def test_package_exports():
     assert explore_kit.ExploreEnv is ExploreEnv
     assert explore_kit.load_map("map1").name == "Map-1"
+
+
+# --- order of calls: gymnasium's ResetNeeded ----------------------------------------------------
+
+
+def test_step_before_reset_is_refused_as_gymnasium_does():
+    env = ExploreEnv(square_room(start=(2.25, 2.25, 0.0)))
+    with pytest.raises(gym.error.ResetNeeded) as err:
+        env.step(0)
+    assert str(err.value) == "Cannot call env.step() before calling env.reset()"
+    env.reset(seed=0)
+    env.step(0)  # fine after a reset
+    env.close()
+
+
+def test_step_after_a_collision_or_truncation_is_refused_until_reset():
+    env = ExploreEnv(square_room(start=(2.25, 2.25, 0.0)))
+    env.reset(seed=0)
+    terminated = False
+    while not terminated:
+        _, _, terminated, _, info = env.step(0)
+    with pytest.raises(gym.error.ResetNeeded) as err:
+        env.step(0)
+    assert str(err.value) == (f"Cannot call env.step() after the episode ended (a collision at "
+                              f"step {info['step']}): call env.reset() first")
+    assert env.steps == info["step"]  # nothing moved
+    env.close()
+
+    env = ExploreEnv(square_room(start=(2.25, 2.25, 0.0)), EnvConfig(max_steps=3))
+    env.reset(seed=0)
+    for _ in range(3):
+        *_, truncated, _ = env.step(1)
+    assert truncated
+    with pytest.raises(gym.error.ResetNeeded, match=r"ended \(truncated at max_steps=3\)"):
+        env.step(1)
+    env.reset()
+    env.step(1)
+    env.close()
+
+
+def test_a_failed_reset_leaves_the_env_needing_one():
+    env = ExploreEnv(square_room(start=(2.25, 2.25, 0.0)))
+    env.reset(seed=0)
+    env.step(1)
+    with pytest.raises(TypeError):
+        env.reset(options={"pose": (1.0,)})  # a pose needs x, y and heading
+    with pytest.raises(gym.error.ResetNeeded, match="before calling env.reset"):
+        env.step(0)
+    env.close()
+
+
+# --- the map's start: the robot's body and the config's clearance -------------------------------
+
+
+def test_a_start_on_a_wall_is_refused_when_an_episode_would_start_there(write_map):
+    path = write_map("name: tight\nresolution: 0.25\nstart: [0.375, 0.625, 0.0]\ngrid: |\n"
+                     "  ######\n  #....#\n  #....#\n  ######\n")
+    env = ExploreEnv(path)  # loading is fine: the clearance is the config's
+    with pytest.raises(ValueError) as err:
+        env.reset(seed=0)
+    assert str(err.value) == (
+        f"Map file '{path}': start [0.375, 0.625, 0] is 0.125 m from the nearest wall (the cell "
+        f"centred at (0.375, 0.875) m), so the robot's 0.45 x 0.38 m body overlaps a wall, but a "
+        f"start needs 0.45 m of clearance (EnvConfig.start_clearance_m).")
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(0)
+    env.close()
+
+
+def test_the_start_check_uses_the_configs_clearance_and_only_a_start_in_use():
+    room = square_room(start=(0.75, 2.25, 0.0))  # 0.5 m from the west wall
+    env = ExploreEnv(room, EnvConfig(start_clearance_m=0.6))
+    with pytest.raises(ValueError, match=r"0\.500 m from the nearest wall .* needs 0\.6 m"):
+        env.reset()
+    env.reset(options={"pose": (2.25, 2.25, 0.0)})  # a given pose: the map's start is not used
+    env.close()
+    env = ExploreEnv(room, EnvConfig(start_clearance_m=0.6, random_start=True))
+    env.reset(seed=0)  # random starts: the map's start is not used either
+    env.close()
+    env = ExploreEnv(room)  # the default 0.45 m
+    _, info = env.reset(seed=0)
+    assert np.allclose(info["pose"], room.start, atol=1e-3)
+    env.close()

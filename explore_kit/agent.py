@@ -527,17 +527,31 @@ def q_network_sizes(state, source: str = "the state dict") -> tuple[int, ...]:
     return tuple(sizes)
 
 
-def load_policy(path) -> QNetwork:
+def load_policy(path, n_inputs: int | None = 200, n_actions: int | None = 3) -> QNetwork:
     """The online Q-network of a file written by `DDQNAgent.save` (or a bare QNetwork
-    state_dict), with the layer sizes read from the file.
+    state_dict), with the hidden layer sizes read from the file.
 
-    FileNotFoundError if the file is missing; ValueError naming the file if it is corrupt or
-    holds no Q-network.
+    n_inputs: the ranges per scan the env gives (EnvConfig().n_beams = 200); n_actions: the
+    env's actions (3: forward, left, right); None skips that check.
+    FileNotFoundError if the file is missing; ValueError in one sentence naming the file if it
+    is corrupt, holds no Q-network, maps another number of inputs or actions, or holds NaN or
+    infinite weights.
     """
     state = read_checkpoint(path)
     if isinstance(state, dict) and "online" in state:
         state = state["online"]
     sizes = q_network_sizes(state, f"Checkpoint {path}")
+    if (n_inputs is not None and sizes[0] != n_inputs) or (
+            n_actions is not None and sizes[-1] != n_actions):
+        raise ValueError(f"Checkpoint {path} maps {sizes[0]} inputs to {sizes[-1]} actions; "
+                         f"expected {n_inputs if n_inputs is not None else 'any number of'} "
+                         f"inputs (one range per LiDAR beam, EnvConfig.n_beams) and "
+                         f"{n_actions if n_actions is not None else 'any number of'} actions.")
+    for key, tensor in state.items():
+        bad = int((~torch.isfinite(tensor)).sum())
+        if bad:
+            raise ValueError(f"Checkpoint {path} holds {bad} NaN or infinite weights in {key} "
+                             f"(of {tensor.numel()}), so its Q-values are not numbers.")
     # A throwaway generator: the initial weights are overwritten, and torch's global RNG stays put.
     net = QNetwork(sizes[0], sizes[-1], sizes[1:-1], generator=torch.Generator())
     net.load_state_dict(state)

@@ -360,3 +360,49 @@ def test_q_network_sizes_reads_the_architecture():
     assert q_network_sizes(QNetwork(10, 4, (8, 6), torch.Generator()).state_dict()) == (10, 8, 6, 4)
     with pytest.raises(ValueError):
         q_network_sizes({})
+
+
+def _save_net(path, n_inputs, n_actions, hidden=(8,)):
+    torch.save(QNetwork(n_inputs, n_actions, hidden, torch.Generator().manual_seed(0)).state_dict(), path)
+    return path
+
+
+@pytest.mark.parametrize("n_inputs, n_actions", [(100, 3), (200, 5), (200, 1), (201, 2)])
+def test_a_policy_of_the_wrong_size_is_refused_at_load(tmp_path, n_inputs, n_actions):
+    path = _save_net(tmp_path / "other.pt", n_inputs, n_actions)
+    with pytest.raises(ValueError) as err:
+        load_policy(path)
+    assert str(err.value) == (
+        f"Checkpoint {path} maps {n_inputs} inputs to {n_actions} actions; expected 200 inputs "
+        f"(one range per LiDAR beam, EnvConfig.n_beams) and 3 actions.")
+    # The caller states what its env needs; None leaves a size unchecked.
+    assert load_policy(path, n_inputs=n_inputs, n_actions=n_actions).sizes == (n_inputs, 8, n_actions)
+    assert load_policy(path, n_inputs=None, n_actions=None).sizes == (n_inputs, 8, n_actions)
+    with pytest.raises(ValueError, match="expected any number of inputs .* and 4 actions"):
+        load_policy(path, n_inputs=None, n_actions=4)
+
+
+def test_the_defaults_accept_the_kits_own_nets(tmp_path):
+    from explore_kit.config import EnvConfig, paper, quick
+
+    assert EnvConfig().n_beams == 200 and quick().env.n_beams == paper().env.n_beams == 200
+    path = tmp_path / "agent.pt"
+    DDQNAgent(AgentConfig(), obs_dim=EnvConfig().n_beams, n_actions=3, seed=0).save(path)
+    assert load_policy(path).sizes == (200, 64, 64, 3)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_a_policy_with_non_finite_weights_is_refused(tmp_path, bad):
+    agent = DDQNAgent(AgentConfig(), seed=0)
+    state = agent.state_dict()
+    state["online"]["layers.1.weight"][3, :2] = bad
+    path = tmp_path / "diverged.pt"
+    torch.save(state, path)
+    with pytest.raises(ValueError) as err:
+        load_policy(path)
+    assert str(err.value) == (f"Checkpoint {path} holds 2 NaN or infinite weights in "
+                              f"layers.1.weight (of 4096), so its Q-values are not numbers.")
+    bare = tmp_path / "bare.pt"  # a bare state_dict too
+    torch.save(state["online"], bare)
+    with pytest.raises(ValueError, match="bare.pt holds 2 NaN or infinite weights"):
+        load_policy(bare)

@@ -35,6 +35,7 @@ and denormal setting.
 
 from __future__ import annotations
 
+import errno
 import math
 from pathlib import Path
 from typing import NamedTuple, Sequence
@@ -466,8 +467,16 @@ class DDQNAgent:
         self.optimizer.load_state_dict(state["optimizer"], f"{source} ['optimizer']")
 
     def save(self, path) -> None:
-        """Write `state_dict()` to `path` with torch.save (read back with `load_policy`)."""
-        torch.save(self.state_dict(), path)
+        """Write `state_dict()` to `path` with torch.save (read back with `load_policy`).
+
+        OSError naming `path` if it cannot be written: torch.save reports a full disk as a
+        RuntimeError from its zip writer ("unexpected pos ..."), which says neither.
+        """
+        try:
+            torch.save(self.state_dict(), path)
+        except RuntimeError as error:
+            raise OSError(errno.EIO, f"torch.save could not write the checkpoint (is the disk "
+                                     f"full?)", str(path)) from error
 
     def load(self, path) -> None:
         """Restore a file written by `save`; FileNotFoundError or ValueError naming the file."""

@@ -406,3 +406,11 @@ def test_a_policy_with_non_finite_weights_is_refused(tmp_path, bad):
     torch.save(state["online"], bare)
     with pytest.raises(ValueError, match="bare.pt holds 2 NaN or infinite weights"):
         load_policy(bare)
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/dev/full"), reason="needs /dev/full")
+def test_a_full_disk_while_saving_is_an_os_error_naming_the_file():
+    # /dev/full answers every write with ENOSPC; torch.save turns that into a RuntimeError.
+    with pytest.raises(OSError) as err:
+        DDQNAgent(AgentConfig(), seed=0).save("/dev/full")
+    assert err.value.filename == "/dev/full" and "is the disk full?" in err.value.strerror

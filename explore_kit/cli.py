@@ -152,17 +152,56 @@ def _cmd_compare(args) -> int:
     return 0
 
 
-def _seeds(text: str) -> list[int]:
-    """'0,1,2' or '0-9' (both ends included) -> a list of seeds."""
+MAX_SEED = 2**32 - 1
+"""Largest seed every command takes: 2**32 - 1, numpy's legacy RandomState range (torch's
+manual_seed stops at 2**64 - 1, and runs add offsets such as seed + 10,000 to their seed)."""
+MAX_SEEDS = 1000
+"""Most seeds `reproduce --seeds` takes: each is one training run per reward (a range like
+0-4294967295 would otherwise build a list of four billion runs)."""
+
+
+def _seed(text: str) -> int:
+    """A seed: a whole number in [0, MAX_SEED]."""
     try:
-        seeds = []
-        for part in (p.strip() for p in text.split(",") if p.strip()):
-            first, _, last = part.partition("-")
-            seeds += list(range(int(first), int(last) + 1)) if last else [int(first)]
+        value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seeds like 0,1,2 or 0-9, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a seed (a whole number), got {text!r}") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"a seed must be between 0 and {MAX_SEED} (2**32 - 1), "
+                                         f"got {value}")
+    return value
+
+
+def _seeds(text: str) -> list[int]:
+    """'0,1,2' or '0-9' (both ends included) -> a list of distinct seeds in [0, MAX_SEED]."""
+    seeds = []
+    for part in (p.strip() for p in text.split(",") if p.strip()):
+        first, _, last = part.partition("-")
+        try:
+            first = int(first)
+            last = int(last) if last else first  # '5' and, as before, '5-' are seed 5
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected seeds like 0,1,2 or 0-9, got {text!r}") from None
+        for seed in (first, last):
+            if not 0 <= seed <= MAX_SEED:
+                raise argparse.ArgumentTypeError(
+                    f"a seed must be between 0 and {MAX_SEED} (2**32 - 1), got {seed} in {text!r}")
+        if last < first:
+            raise argparse.ArgumentTypeError(f"the seed range {part!r} runs backwards: write "
+                                             f"{last}-{first}")
+        if len(seeds) + last - first + 1 > MAX_SEEDS:
+            raise argparse.ArgumentTypeError(f"at most {MAX_SEEDS} seeds (each is one training run "
+                                             f"per reward), got more in {text!r}")
+        seeds += range(first, last + 1)
     if not seeds:
         raise argparse.ArgumentTypeError("give at least one seed")
+    seen = set()
+    for seed in seeds:
+        if seed in seen:
+            raise argparse.ArgumentTypeError(f"seed {seed} is given twice in {text!r}: each seed "
+                                             f"is one run, give it once")
+        seen.add(seed)
     return seeds
 
 
@@ -206,22 +245,24 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--reward", choices=("extrinsic", "curiosity"), default="extrinsic")
     train.add_argument("--map", default="map1", help="built-in map name or YAML path")
     train.add_argument("--episodes", type=_positive_int, help="default: the preset's (1000)")
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--seed", type=_seed, default=0, help="0 to 2**32 - 1 (default 0)")
     train.add_argument("--out", required=True, help="run folder: log.csv, best.pt, last.pt")
     train.add_argument("--quick", action="store_true", help="the quick preset (tests, labs)")
     train.add_argument("--scale", type=float, help="curiosity scale (default: CuriosityConfig's)")
     train.add_argument("--overwrite", action="store_true", help="replace a run in --out")
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
     train.add_argument("--rrd", metavar="PATH", help="write a Rerun recording here")
-    train.add_argument("--record-every", type=int, default=50, metavar="N",
-                       help="per-step data every N episodes in the recording (curves always)")
+    train.add_argument("--record-every", type=_non_negative_int, default=50, metavar="N",
+                       help="per-step data every N episodes in the recording, 0: never (curves "
+                            "always; default 50)")
     train.set_defaults(func=_cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="run a saved policy greedily on a map")
     evaluate.add_argument("--policy", required=True, help="best.pt or last.pt of a run")
     evaluate.add_argument("--map", default="map2")
     evaluate.add_argument("--episodes", type=_positive_int, default=10)
-    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--seed", type=_seed, default=0,
+                          help="the policy's own randomness, 0 to 2**32 - 1 (default 0)")
     evaluate.add_argument("--out", help="folder for test.csv")
     evaluate.add_argument("--quick", action="store_true", help="the quick preset's episode length")
     evaluate.add_argument("--rrd", metavar="PATH", help="write a Rerun recording here")
@@ -260,14 +301,14 @@ def build_parser() -> argparse.ArgumentParser:
     base = sub.add_parser("baseline", help="a random policy's episode steps and explored area")
     base.add_argument("--map", default="map1")
     base.add_argument("--episodes", type=_positive_int, default=100)
-    base.add_argument("--seed", type=int, default=0)
+    base.add_argument("--seed", type=_seed, default=0, help="0 to 2**32 - 1 (default 0)")
     base.add_argument("--random-start", action="store_true", help="random free start poses")
     base.set_defaults(func=_cmd_baseline)
 
     demo = sub.add_parser("demo", help="random driving on a map, printing the explored area")
     demo.add_argument("--map", default="map1", help="built-in map name or YAML path")
     demo.add_argument("--episodes", type=_positive_int, default=3)
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=_seed, default=0, help="0 to 2**32 - 1 (default 0)")
     demo.set_defaults(func=_cmd_demo)
     return parser
 
@@ -282,6 +323,30 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 (never) or more, got {value}")
+    return value
+
+
+def _os_error_message(err: OSError, args) -> str:
+    """One sentence for a failed file operation: the reason and the path (the file if the
+    error names one, else the command's output option)."""
+    reason = err.strerror or str(err) or type(err).__name__
+    if err.filename is not None:
+        second = f" -> '{err.filename2}'" if err.filename2 is not None else ""
+        return f"{reason}: '{err.filename}'{second}."
+    for option in ("out", "rrd", "json"):
+        value = getattr(args, option, None)
+        if value:
+            return f"{reason} while writing --{option} '{value}'."
+    return f"{reason}."
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -289,6 +354,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (FileNotFoundError, ValueError) as err:
         print(f"explore-kit {args.command}: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # a read-only --out, a full disk, a folder where a file should be
+        print(f"explore-kit {args.command}: {_os_error_message(err, args)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"explore-kit {args.command}: interrupted.", file=sys.stderr)

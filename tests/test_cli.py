@@ -1,8 +1,12 @@
 """The command line: each bad input is one clear sentence and exit code 2, nothing overwritten."""
 
+import errno
+import os
+import pathlib
+
 import pytest
 
-from explore_kit.cli import main
+from explore_kit.cli import _seeds, build_parser, main
 
 
 def run(args, capsys):
@@ -15,6 +19,21 @@ def run(args, capsys):
     (["train", "--episodes", "0", "--out", "X"], "must be at least 1"),
     (["evaluate", "--policy", "p.pt", "--episodes", "-3"], "must be at least 1"),
     (["reproduce", "--seeds", "a,b"], "expected seeds like 0,1,2 or 0-9"),
+    # Seeds in [0, 2**32 - 1] on every command; each reproduce seed once.
+    (["evaluate", "--policy", "p.pt", "--seed", "-1"],
+     "argument --seed: a seed must be between 0 and 4294967295 (2**32 - 1), got -1"),
+    (["evaluate", "--policy", "p.pt", "--seed", str(2**64)], "got 18446744073709551616"),
+    (["train", "--out", "X", "--seed", str(2**32)], "got 4294967296"),
+    (["baseline", "--seed", "-5"], "a seed must be between 0 and 4294967295"),
+    (["demo", "--seed", "1.5"], "argument --seed: expected a seed (a whole number), got '1.5'"),
+    (["reproduce", "--seeds", "0,0"], "seed 0 is given twice in '0,0': each seed is one run"),
+    (["reproduce", "--seeds", "0-3,2"], "seed 2 is given twice in '0-3,2'"),
+    (["reproduce", "--seeds", "9-0"], "the seed range '9-0' runs backwards: write 0-9"),
+    (["reproduce", "--seeds", "1,4294967296"],
+     "a seed must be between 0 and 4294967295 (2**32 - 1), got 4294967296 in '1,4294967296'"),
+    (["reproduce", "--seeds", "0-4294967295"], "at most 1000 seeds"),
+    (["train", "--out", "X", "--record-every", "-1"],
+     "argument --record-every: must be 0 (never) or more, got -1"),
 ])
 def test_argument_errors(args, words, capsys):
     with pytest.raises(SystemExit) as stop:
@@ -59,3 +78,64 @@ def test_reproduce_records_both_policies_with_the_side_by_side_layout(tmp_path, 
     assert {"curiosity", "extrinsic"} <= set(roots_in(rrd))
     properties = recording_properties(rrd)
     assert properties["reward"] == "both" and "blueprint" not in properties  # a layout, not a property
+
+
+def test_good_seeds_and_record_every_still_parse():
+    assert _seeds("0-9") == list(range(10)) and _seeds("0, 2-4") == [0, 2, 3, 4]
+    assert _seeds("5-") == [5] and _seeds("4294967295") == [2**32 - 1]
+    parser = build_parser()
+    args = parser.parse_args(["train", "--out", "X", "--seed", str(2**32 - 1), "--record-every", "0"])
+    assert args.seed == 2**32 - 1 and args.record_every == 0  # 0: no per-step data, as train() says
+    assert parser.parse_args(["reproduce"]).seeds == list(range(10))
+    assert parser.parse_args(["train", "--out", "X"]).record_every == 50
+
+
+def one_sentence(out) -> str:
+    assert out.err.count("\n") == 1 and "Traceback" not in out.err
+    return out.err.strip()
+
+
+def test_an_out_folder_that_cannot_be_written_is_one_sentence(tmp_path, capsys, monkeypatch):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    if os.geteuid() == 0:  # root writes anyway: fail as the OS would for anyone else
+        def mkdir(self, *args, **kwargs):
+            raise PermissionError(errno.EACCES, "Permission denied", str(self))
+        monkeypatch.setattr(pathlib.Path, "mkdir", mkdir)
+    try:
+        code, out = run(["train", "--quick", "--episodes", "1", "--out", str(locked / "run")], capsys)
+    finally:
+        locked.chmod(0o700)
+    assert code == 2
+    assert one_sentence(out) == f"explore-kit train: Permission denied: '{locked / 'run'}'."
+
+
+def test_an_out_path_below_a_file_is_one_sentence(tmp_path, capsys):
+    (tmp_path / "file").write_text("not a folder")
+    out_dir = tmp_path / "file" / "run"
+    code, out = run(["train", "--quick", "--episodes", "1", "--out", str(out_dir)], capsys)
+    assert code == 2 and one_sentence(out).startswith("explore-kit train: ")
+    assert str(tmp_path / "file") in out.err
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_a_full_disk_is_one_sentence_naming_the_out_folder(tmp_path, capsys):
+    out_dir = tmp_path / "run"
+    out_dir.mkdir()
+    (out_dir / "config.json").symlink_to("/dev/full")  # every write: ENOSPC, as on a full disk
+    code, out = run(["train", "--quick", "--episodes", "1", "--out", str(out_dir)], capsys)
+    assert code == 2
+    assert one_sentence(out) == f"explore-kit train: No space left on device while writing --out '{out_dir}'."
+
+
+def test_an_os_error_naming_its_file_is_reported_with_it(capsys, monkeypatch):
+    import explore_kit.train
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", "runs/x/best.pt")
+
+    monkeypatch.setattr(explore_kit.train, "train", full)
+    code, out = run(["train", "--quick", "--out", "runs/x"], capsys)
+    assert code == 2
+    assert one_sentence(out) == "explore-kit train: No space left on device: 'runs/x/best.pt'."

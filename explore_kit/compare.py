@@ -50,13 +50,11 @@ class PolicySpec:
 
 
 def check_policy_file(path, config: EnvConfig) -> None:
-    """ValueError in one sentence if `path` holds no Q-network of this env's sizes."""
+    """ValueError in one sentence if `path` holds no Q-network of this env's sizes (one input
+    per beam, 3 actions) with finite weights (`agent.load_policy` checks)."""
     from .agent import load_policy
 
-    sizes = load_policy(path).sizes
-    if sizes[0] != config.n_beams or sizes[-1] != 3:
-        raise ValueError(f"Policy file '{path}' maps {sizes[0]} inputs to {sizes[-1]} actions; "
-                         f"this env needs {config.n_beams} inputs and 3 actions.")
+    load_policy(path, n_inputs=config.n_beams)
 
 
 def _runs_by_reward(folder: Path, file_name: str) -> dict[str, list[str]]:
@@ -122,7 +120,7 @@ def _make_policy(spec: PolicySpec, file_index: int, config: EnvConfig):
 
     if spec.baseline is not None:
         return make_baseline(spec.baseline, config)
-    return QPolicy(load_policy(spec.files[file_index]), name=spec.label)
+    return QPolicy(load_policy(spec.files[file_index], n_inputs=config.n_beams), name=spec.label)
 
 
 def _run_chunk(task):

@@ -79,7 +79,7 @@ def evaluate_run(folder, config: TrainConfig, maps=TEST_MAPS) -> None:
     from .baselines import QPolicy
 
     for selection, name in SELECTION_FILES.items():
-        policy = QPolicy(load_policy(Path(folder) / name), name=selection)
+        policy = QPolicy(load_policy(Path(folder) / name, n_inputs=config.env.n_beams), name=selection)
         for map_name in maps:
             path = selection_results_file(folder, selection, map_name)
             if _done(path):

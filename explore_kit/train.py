@@ -447,7 +447,8 @@ def evaluate(policy, map="map2", episodes: int | None = None, seed: int = 0, rec
                          f"set of {map}), got {episodes}.")
     set_torch_for_small_nets()
     if not isinstance(policy, Policy):
-        policy = QPolicy(policy if isinstance(policy, QNetwork) else load_policy(policy))
+        policy = QPolicy(policy if isinstance(policy, QNetwork)
+                         else load_policy(policy, n_inputs=config.env.n_beams))
     env = ExploreEnv(map, config.env)
     if recorder is not None:
         recorder.log_map(env.map, root=root)

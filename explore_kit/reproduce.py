@@ -257,7 +257,11 @@ def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=N
     command = ("explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
                else " ".join(sys.argv))
     path = out / "manifest.json"
-    earlier = json.loads(path.read_text()).get("invocations", []) if path.is_file() else []
+    earlier = []
+    if path.is_file():  # a cut run resumed: keep what the earlier calls were
+        old = json.loads(path.read_text())
+        earlier = old.get("invocations") or [{k: old.get(k) for k in ("command", "commit",
+                                                                      "uncommitted_changes", "wall_s")}]
     made_by = {}
     for run in sorted(out.glob(f"*_seed*/{MADE_BY_FILE}")):
         made_by[run.parent.name] = json.loads(run.read_text())

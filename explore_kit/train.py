@@ -22,16 +22,13 @@ from .agent import DDQNAgent, QNetwork, ReplayBuffer, load_policy
 from .config import AgentConfig, TrainConfig, paper
 from .curiosity import Curiosity
 from .env import ExploreEnv
+from .logs import CsvLog, format_row, read_log  # noqa: F401 (read_log, format_row: for notebooks)
+from .run_folder import (BEST_FILE, BEST_PAPER_FILE, CHECKPOINT_FILE, LAST_FILE,  # noqa: F401
+                         LOG_COLUMNS, LOG_FILE, VALIDATION_COLUMNS, VALIDATION_FILE, RunFolder)
+from .runtime import set_torch_for_small_nets
 
 REWARDS = ("extrinsic", "curiosity")
-LOG_COLUMNS = (
-    "episode", "steps", "return_extrinsic", "return_intrinsic", "mean_intrinsic", "coverage",
-    "coverage_m2", "epsilon", "loss_q", "loss_forward", "wall_s",
-)
 EVAL_COLUMNS = ("episode", "steps", "return_extrinsic", "collided", "coverage", "coverage_m2", "wall_s")
-VALIDATION_COLUMNS = ("episode", "explored_m2_mean", "steps_mean", "collisions", "wall_s")
-LOG_FILE, BEST_FILE, LAST_FILE, CHECKPOINT_FILE = "log.csv", "best.pt", "last.pt", "checkpoint.pt"
-BEST_PAPER_FILE, VALIDATION_FILE = "best_paper.pt", "validation.csv"
 SELECTIONS = ("validation", "paper")
 
 
@@ -57,49 +54,6 @@ def check_reward(reward: str) -> str:
 def make_env(map_name, config: TrainConfig) -> ExploreEnv:
     """The env of a run: the map, the run's EnvConfig, and random starts if the run asks."""
     return ExploreEnv(map_name, replace(config.env, random_start=config.random_start))
-
-
-def format_row(row: dict, columns=LOG_COLUMNS) -> str:
-    """One CSV line; floats with 10 significant digits, so equal runs give equal bytes."""
-    def fmt(value):
-        if isinstance(value, bool):
-            return str(int(value))
-        if isinstance(value, float):
-            return "nan" if math.isnan(value) else format(value, ".10g")
-        return str(value)
-    return ",".join(fmt(row[c]) for c in columns)
-
-
-class CsvLog:
-    """A CSV file with a header, one row written and flushed at a time."""
-
-    def __init__(self, path: Path, columns=LOG_COLUMNS, append: bool = False):
-        self.columns = columns
-        self.file = open(path, "a" if append else "w", encoding="utf-8")
-        if not append:
-            self.file.write(",".join(columns) + "\n")
-            self.file.flush()
-
-    def write(self, row: dict) -> None:
-        self.file.write(format_row(row, self.columns) + "\n")
-        self.file.flush()
-
-    def close(self) -> None:
-        self.file.close()
-
-
-def read_log(path) -> list[dict]:
-    """The rows of a per-episode CSV as dicts of floats (int for `episode` and `steps`)."""
-    lines = Path(path).read_text().splitlines()
-    header = lines[0].split(",")
-    rows = []
-    for line in lines[1:]:
-        row = {k: float(v) for k, v in zip(header, line.split(","))}
-        for k in ("episode", "steps", "start"):
-            if k in row:
-                row[k] = int(row[k])
-        rows.append(row)
-    return rows
 
 
 def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", seed=None,
@@ -195,55 +149,6 @@ class Learner:
 # --- train ------------------------------------------------------------------------------------
 
 
-def set_torch_for_small_nets() -> None:
-    """One thread and denormals flushed to zero: fastest for 64-unit nets, and part of what
-    makes a seed give the same log byte for byte (both change the floating-point results)."""
-    torch.set_num_threads(1)
-    torch.set_flush_denormal(True)
-
-
-def prepare_out_dir(out_dir, overwrite: bool = False, resume: bool = False) -> Path:
-    """Create the run folder; refuse one that already holds a run unless told what to do."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"Output path '{out}' is a file, not a folder.")
-    has_run = (out / LOG_FILE).exists()
-    if resume:
-        if not (out / CHECKPOINT_FILE).exists():
-            raise FileNotFoundError(
-                f"Cannot resume: '{out / CHECKPOINT_FILE}' does not exist (the run finished, "
-                f"or never started).")
-    elif has_run and not overwrite:
-        raise ValueError(
-            f"Output folder '{out}' already holds a run: pass --overwrite to replace it or "
-            f"--resume to continue it."
-        )
-    out.mkdir(parents=True, exist_ok=True)
-    return out
-
-
-def _save_checkpoint(path: Path, *, episode, agent, curiosity, buffer, rng, best, config, reward, seed):
-    """Everything needed to continue a run exactly: networks, optimisers, memory, RNG state."""
-    torch.save({
-        "episode": episode,
-        "agent": agent.state_dict(),
-        "curiosity": curiosity.state_dict() if curiosity is not None else {},
-        "buffer": buffer.state_dict(),
-        "rng": json.dumps(rng.bit_generator.state),
-        "best": json.dumps(best),
-        "config": json.dumps(config.to_dict()),
-        "reward": reward,
-        "seed": seed,
-    }, path)
-
-
-def _load_checkpoint(path: Path) -> dict:
-    try:
-        return torch.load(path, weights_only=True)
-    except Exception:
-        raise ValueError(f"Checkpoint '{path}' is corrupt or not an explore_kit checkpoint.") from None
-
-
 def check_selection(config: TrainConfig) -> None:
     """ValueError in one sentence if the selection rule or its validation numbers are off."""
     if config.selection not in SELECTIONS:
@@ -286,139 +191,191 @@ class Validator:
         self.env.close()
 
 
+class Selection:
+    """Which weights become best.pt and best_paper.pt.
+
+    The paper's rule (Sec. IV-B): the training episode with the most steps (ties: more
+    explored). The kit's rule: the validation check with the most explored area [m²].
+    """
+
+    def __init__(self):
+        self.longest = {"steps": -1, "coverage": -1.0, "episode": -1}
+        self.most_explored = {"explored_m2": -1.0, "episode": -1}
+
+    def is_longest(self, row: dict) -> bool:
+        """Record a training episode; True if it is the longest so far."""
+        if (row["steps"], row["coverage"]) <= (self.longest["steps"], self.longest["coverage"]):
+            return False
+        self.longest = {"steps": row["steps"], "coverage": row["coverage"], "episode": row["episode"]}
+        return True
+
+    def explored_most(self, check: dict) -> bool:
+        """Record a validation check; True if it explored more than every earlier one."""
+        if check["explored_m2_mean"] <= self.most_explored["explored_m2"]:
+            return False
+        self.most_explored = {"explored_m2": check["explored_m2_mean"], "episode": check["episode"]}
+        return True
+
+    def state(self) -> str:
+        return json.dumps({"longest": self.longest, "most_explored": self.most_explored})
+
+    def load(self, state: str) -> None:
+        saved = json.loads(state)
+        self.longest, self.most_explored = saved["longest"], saved["most_explored"]
+
+
+class Run:
+    """Everything one training run changes: env, agent, curiosity, replay memory, RNGs."""
+
+    def __init__(self, config: TrainConfig, map_name, reward: str, seed: int):
+        torch.manual_seed(seed)
+        self.env = make_env(map_name, config)
+        self.agent = DDQNAgent(config.agent, obs_dim=config.env.n_beams, n_actions=3, seed=seed)
+        self.curiosity = (Curiosity(config.curiosity, obs_dim=config.env.n_beams, seed=seed + 10_000)
+                          if reward == "curiosity" else None)
+        self.rng = np.random.default_rng(seed)  # epsilon-greedy and replay sampling
+        self.buffer = ReplayBuffer(config.agent.buffer_size, config.env.n_beams, self.rng)
+        self.learner = Learner(self.agent, self.buffer, self.curiosity, config.curiosity.scale,
+                               config.agent.batch_size)
+        self.selection = Selection()
+
+    def state(self, next_episode: int) -> dict:
+        """The checkpoint after `next_episode` episodes, all but the replay memory."""
+        return {"episode": next_episode,
+                "agent": self.agent.state_dict(),
+                "curiosity": self.curiosity.state_dict() if self.curiosity is not None else {},
+                "rng": json.dumps(self.rng.bit_generator.state),
+                "env_rng": json.dumps(self.env.np_random.bit_generator.state),
+                "torch_rng": torch.get_rng_state(),
+                "selection": self.selection.state()}
+
+    def restore(self, state: dict) -> int:
+        """Load a `state()` back; returns the next episode."""
+        self.agent.load_state_dict(state["agent"], "The checkpoint's agent")
+        if self.curiosity is not None:
+            self.curiosity.load_state_dict(state["curiosity"], "The checkpoint's curiosity")
+        self.rng.bit_generator.state = json.loads(state["rng"])
+        self.env.np_random.bit_generator.state = json.loads(state["env_rng"])
+        torch.set_rng_state(state["torch_rng"])
+        self.selection.load(state["selection"])
+        return int(state["episode"])
+
+    def close(self) -> None:
+        self.env.close()
+
+
 def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsic", seed: int = 0,
-          out_dir=None, recorder=None, record_every: int = 0, progress: bool = True,
-          overwrite: bool = False, resume: bool = False, position: int = 0,
-          resume_command: str | None = None) -> list[dict]:
-    """Train Double DQN on `map` (Map-1) for config.episodes episodes; returns the log rows.
+          out_dir=None, recorder=None, record_every: int = 0, progress=True,
+          overwrite: bool = False, resume: bool = False) -> list[dict]:
+    """Train Double DQN on `map` (Map-1) for config.episodes episodes (Sec. IV-A); returns the
+    log rows of the episodes this call ran.
 
     reward: "extrinsic" (Eq. 8 alone) or "curiosity" (Eq. 8 + scale * Eq. 9).
-    out_dir: folder for log.csv, validation.csv, best.pt, best_paper.pt, last.pt, config.json
-    (None: nothing written, nothing validated). With config.selection "validation", best.pt
-    holds the greedy policy that explored the most on the validation starts and best_paper.pt
-    the weights of the longest training episode; with "paper", best.pt is the latter. The
-    time spent validating is added to the `wall_s` of the episode it followed.
+    out_dir: the run folder, a path or a `run_folder.RunFolder` (None: nothing written,
+    nothing validated). It gets log.csv, validation.csv, config.json, best.pt (config.selection
+    "validation": the greedy policy that explored the most on the validation starts;
+    "paper": the weights of the longest training episode, else kept as best_paper.pt) and
+    last.pt. The time spent validating is added to the `wall_s` of the episode it followed.
+    A checkpoint is written after every episode, so a run cut at any moment goes on exactly
+    with resume=True; overwrite=True empties the folder first.
     recorder: an explore_kit.recording.Recorder; curves are logged every episode, per-step
-    data every `record_every` episodes (0: never).
-    Ctrl-C stops cleanly: the log is kept, checkpoint.pt is saved, and resume=True goes on.
-    Sets torch to one thread with denormals flushed (`set_torch_for_small_nets`).
+    data every `record_every` episodes (0: never). progress: a bar (True), none (False), or
+    the bar's line number when several runs share a terminal.
+    Sets torch to one thread with denormals flushed (`runtime.set_torch_for_small_nets`).
     """
     config = config if config is not None else paper()
     check_reward(reward)
     check_selection(config)
-    set_torch_for_small_nets()
     if config.episodes <= 0:
         raise ValueError(f"episodes must be at least 1, got {config.episodes}.")
-    torch.manual_seed(seed)
-    env = make_env(map, config)
-    agent = DDQNAgent(config.agent, obs_dim=config.env.n_beams, n_actions=3, seed=seed)
-    curiosity = (Curiosity(config.curiosity, obs_dim=config.env.n_beams, seed=seed + 10_000)
-                 if reward == "curiosity" else None)
-    rng = np.random.default_rng(seed)
-    buffer = ReplayBuffer(config.agent.buffer_size, config.env.n_beams, rng)
-    learner = Learner(agent, buffer, curiosity, config.curiosity.scale, config.agent.batch_size)
-    best = {"steps": -1, "coverage": -1.0, "episode": -1, "validation_m2": -1.0,
-            "validation_episode": -1}
-    first_episode = 0
-    out = validator = validation_log = None
+    set_torch_for_small_nets()
+    folder = _run_folder(out_dir, overwrite, resume, map, reward, seed)
+    checkpoint = folder.open({"map": str(map), "reward": reward, "seed": seed,
+                              "config": config.to_dict()}) if folder is not None else None
+    run = validator = None
+    try:
+        run = Run(config, map, reward, seed)
+        first = 0
+        if checkpoint is not None:
+            first = run.restore(checkpoint)
+            folder.restore_replay(checkpoint, run.buffer)
+        if folder is not None:
+            folder.open_logs(first, validation=config.selection == "validation")
+            if config.selection == "validation":
+                validator = Validator(map, config)
+        if recorder is not None:
+            recorder.log_map(run.env.map)
+        return _train_episodes(run, config, seed, first, folder, validator, recorder,
+                               record_every, progress, f"{reward} seed {seed}")
+    finally:
+        for part in (validator, run, folder):
+            if part is not None:
+                part.close()
+
+
+def _train_episodes(run: Run, config: TrainConfig, seed, first, folder, validator, recorder,
+                    record_every, progress, name) -> list[dict]:
+    """The loop of Sec. IV-A from episode `first`: act epsilon-greedily, learn every step,
+    sync the target net every few episodes, keep the selected weights, checkpoint."""
     paper_file = BEST_FILE if config.selection == "paper" else BEST_PAPER_FILE
-    if out_dir is not None:
-        out = prepare_out_dir(out_dir, overwrite=overwrite, resume=resume)
-        if resume:
-            first_episode, best = _restore(out, config, reward, seed, agent, curiosity, buffer, rng)
-        (out / "config.json").write_text(json.dumps(
-            {"reward": reward, "map": str(map), "seed": seed, "config": config.to_dict()}, indent=2))
-        if config.selection == "validation":
-            validator = Validator(map, config)
-            validation_log = CsvLog(out / VALIDATION_FILE, columns=VALIDATION_COLUMNS, append=resume)
-    log = CsvLog(out / LOG_FILE, append=resume) if out is not None else None
-    if recorder is not None:
-        recorder.log_map(env.map)
     history = []
-    bar = _progress(range(first_episode, config.episodes), progress, f"{reward} seed {seed}", position)
-    episode = first_episode
+    episode = first
+    bar = _progress(range(first, config.episodes), progress, name)
     try:
         for episode in bar:
             epsilon = epsilon_at(episode, config.agent)
-            act = lambda obs: agent.act(obs, epsilon, rng)
+            act = lambda obs: run.agent.act(obs, epsilon, run.rng)
             record = recorder if (recorder is not None and record_every and episode % record_every == 0) else None
-            row = run_episode(env, act, learner=learner, recorder=record, episode=episode,
+            row = run_episode(run.env, act, learner=run.learner, recorder=record, episode=episode,
                               seed=seed if episode == 0 else None)
             row["epsilon"] = epsilon
             if (episode + 1) % config.agent.target_sync_episodes == 0:
-                agent.sync_target()
-            if out is not None:
-                if (row["steps"], row["coverage"]) > (best["steps"], best["coverage"]):
-                    best.update(steps=row["steps"], coverage=row["coverage"], episode=episode)
-                    agent.save(out / paper_file)
+                run.agent.sync_target()
+            if folder is not None:
+                if run.selection.is_longest(row):
+                    folder.save_policy(paper_file, run.agent)
                 if validator is not None and validator.due(episode):
-                    check = validator.score(agent, episode)
-                    validation_log.write(check)
+                    check = validator.score(run.agent, episode)
                     row["wall_s"] += check["wall_s"]
-                    if check["explored_m2_mean"] > best["validation_m2"]:
-                        best.update(validation_m2=check["explored_m2_mean"], validation_episode=episode)
-                        agent.save(out / BEST_FILE)
-                log.write(row)
+                    folder.log_validation(check)
+                    if run.selection.explored_most(check):
+                        folder.save_policy(BEST_FILE, run.agent)
+                folder.log_episode(row)
+                folder.save_checkpoint(run.state(episode + 1), run.buffer, added=row["steps"])
             if recorder is not None:
                 recorder.log_episode(row)
             history.append(row)
             if hasattr(bar, "set_postfix"):
                 bar.set_postfix(steps=row["steps"], explored_m2=f"{row['coverage_m2']:.1f}",
                                 eps=f"{epsilon:.2f}")
-        episode = config.episodes
     except KeyboardInterrupt:
-        if out is not None:
-            _save_checkpoint(out / CHECKPOINT_FILE, episode=episode, agent=agent, curiosity=curiosity,
-                             buffer=buffer, rng=rng, best=best, config=config, reward=reward, seed=seed)
-            command = resume_command or f"explore-kit train --reward {reward} --seed {seed} --out {out} --resume"
-            print(f"\nStopped at episode {episode}; the log is kept in {out / LOG_FILE}. "
-                  f"Resume with: {command}")
+        if folder is not None:
+            folder.print_resume_hint(episode)
         raise
-    finally:
-        for open_file in (log, validation_log, validator):
-            if open_file is not None:
-                open_file.close()
-        env.close()
-    if out is not None:
-        agent.save(out / LAST_FILE)
-        if validator is not None and not (out / BEST_FILE).exists():
-            agent.save(out / BEST_FILE)  # fewer episodes than one validation period
-        (out / CHECKPOINT_FILE).unlink(missing_ok=True)  # the run is complete: nothing to resume
+    if folder is not None:
+        folder.save_policy(LAST_FILE, run.agent)
+        if not folder.file(BEST_FILE).exists():
+            folder.save_policy(BEST_FILE, run.agent)  # fewer episodes than one validation period
+        folder.finish()
     return history
 
 
-def _restore(out: Path, config, reward, seed, agent, curiosity, buffer, rng):
-    """Load checkpoint.pt into the fresh objects; returns (next episode, best so far)."""
-    state = _load_checkpoint(out / CHECKPOINT_FILE)
-    saved = (state.get("reward"), state.get("seed"), state.get("config"))
-    if saved != (reward, seed, json.dumps(config.to_dict())):
-        raise ValueError(
-            f"Checkpoint '{out / CHECKPOINT_FILE}' belongs to another run "
-            f"(reward {saved[0]!r}, seed {saved[1]!r}, or another config)."
-        )
-    agent.load_state_dict(state["agent"])
-    if curiosity is not None:
-        curiosity.load_state_dict(state["curiosity"])
-    buffer.load_state_dict(state["buffer"])
-    rng.bit_generator.state = json.loads(state["rng"])
-    # Drop log rows past the checkpoint (an episode cut by Ctrl-C is replayed).
-    log_path = out / LOG_FILE
-    lines = log_path.read_text().splitlines(keepends=True)
-    log_path.write_text("".join(lines[: 1 + state["episode"]]))
-    validation_path = out / VALIDATION_FILE
-    if validation_path.exists():
-        lines = validation_path.read_text().splitlines(keepends=True)
-        kept = [line for line in lines[1:] if int(line.split(",")[0]) < state["episode"]]
-        validation_path.write_text("".join(lines[:1] + kept))
-    best = {"validation_m2": -1.0, "validation_episode": -1, **json.loads(state["best"])}
-    return state["episode"], best
+def _run_folder(out_dir, overwrite, resume, map, reward, seed) -> RunFolder | None:
+    """The RunFolder of `out_dir` (None: nothing written), with the call that resumes it."""
+    if out_dir is None or isinstance(out_dir, RunFolder):
+        return out_dir
+    command = (f"train(config, map={str(map)!r}, reward={reward!r}, seed={seed}, "
+               f"out_dir={str(out_dir)!r}, resume=True)")
+    return RunFolder(out_dir, overwrite=overwrite, resume=resume, resume_command=command)
 
 
-def _progress(iterable, enabled: bool, desc: str, position: int = 0):
-    if not enabled:
+def _progress(iterable, enabled, desc: str):
+    """A tqdm bar over `iterable` (enabled: True, False, or the bar's line number)."""
+    if enabled is False or enabled is None:
         return iterable
     from tqdm.auto import tqdm
 
+    position = 0 if enabled is True else int(enabled)
     return tqdm(iterable, desc=desc, unit="ep", position=position, leave=True, dynamic_ncols=True)
 
 

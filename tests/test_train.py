@@ -108,12 +108,12 @@ def test_ctrl_c_keeps_the_log_saves_a_checkpoint_and_resume_finishes(tmp_path, c
     with pytest.raises(KeyboardInterrupt):
         train(tiny(6), reward="curiosity", seed=1, out_dir=tmp_path, progress=False,
               recorder=CtrlCAt(episode=3, step=5), record_every=1)
-    assert "--resume" in capsys.readouterr().out
+    assert "resume=True" in capsys.readouterr().out
     kept = read_log(tmp_path / "log.csv")
     assert [r["episode"] for r in kept] == [0, 1, 2]  # finished episodes are all kept
     assert (tmp_path / "checkpoint.pt").exists()
-    # A checkpoint of another run is refused, and nothing is lost by trying.
-    with pytest.raises(ValueError, match="belongs to another run"):
+    # A checkpoint of another run is refused, naming what differs, and nothing is lost.
+    with pytest.raises(ValueError, match="its reward: 'curiosity' in the run, 'extrinsic' now"):
         train(tiny(6), reward="extrinsic", seed=1, out_dir=tmp_path, progress=False, resume=True)
     rows = train(tiny(6), reward="curiosity", seed=1, out_dir=tmp_path, progress=False, resume=True)
     assert [r["episode"] for r in rows] == [3, 4, 5]
@@ -125,7 +125,7 @@ def test_ctrl_c_keeps_the_log_saves_a_checkpoint_and_resume_finishes(tmp_path, c
 def test_existing_run_is_refused_unless_overwrite(tmp_path):
     train(tiny(2), seed=0, out_dir=tmp_path, progress=False)
     before = (tmp_path / "log.csv").read_text()
-    with pytest.raises(ValueError, match="already holds a run"):
+    with pytest.raises(ValueError, match="already holds a complete run"):
         train(tiny(2), seed=0, out_dir=tmp_path, progress=False)
     assert (tmp_path / "log.csv").read_text() == before  # nothing lost
     train(tiny(2), seed=1, out_dir=tmp_path, progress=False, overwrite=True)
@@ -138,7 +138,7 @@ def test_bad_arguments_are_clear_errors(tmp_path):
         train(replace(tiny(), episodes=0), out_dir=tmp_path / "y", progress=False)
     with pytest.raises(FileNotFoundError, match="No map named 'map7'"):
         train(tiny(), map="map7", out_dir=tmp_path / "z", progress=False)
-    with pytest.raises(FileNotFoundError, match="Cannot resume"):
+    with pytest.raises(ValueError, match="Cannot resume: .* holds no run"):
         train(tiny(), out_dir=tmp_path / "w", progress=False, resume=True)
 
 

@@ -1,6 +1,7 @@
 """Recordings: a real Map-2 run logged to a .rrd file, verified and read back with Rerun's reader.
 
-No viewer is ever opened (EXPLORE_KIT_NO_VIEWER=1).
+No viewer is ever opened (EXPLORE_KIT_NO_VIEWER=1, or a stand-in for Rerun's notebook viewer).
+Every `.rrd` file a test writes must pass `rerun rrd verify` (the autouse fixture below).
 """
 
 import json
@@ -17,8 +18,11 @@ import pytest
 import explore_kit
 from explore_kit import recording
 from explore_kit.recording import Recorder, read_recording, recording_properties
+from explore_kit.recording.blueprints import _view_aspect
+from explore_kit.recording.columns import thinned_prefixes
+from explore_kit.sim import beam_angles_rad
 
-DESIGN_ENTITIES = ["/world/map", "/world/explored", "/world/robot", "/world/scan",
+DESIGN_ENTITIES = ["/world/map", "/world/explored", "/world/robot", "/world/robot/scan",
                    "/world/trajectory", "/scan/ranges", "/curves/steps"]
 PROPERTIES = {"map": "map2", "reward": "curiosity", "seed": 7,
               "config": {"episodes": 3, "gamma": 0.99}}
@@ -84,12 +88,26 @@ def rerun_cli() -> str:
     return str(cli)
 
 
-def test_file_passes_rerun_verify(run):
-    path, _ = run
-    result = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True,
-                            timeout=120)
-    assert result.returncode == 0, result.stderr
+def verify(*paths) -> None:
+    """`rerun rrd verify` accepts every file (footers included)."""
+    result = subprocess.run([rerun_cli(), "rrd", "verify", *map(str, paths)], capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
     assert "verified without error" in result.stdout + result.stderr
+
+
+@pytest.fixture(autouse=True)
+def every_written_recording_passes_rerun_verify(tmp_path):
+    """After each test, every `.rrd` file it wrote under its tmp_path passes `rerun rrd verify`
+    (the module's shared run is checked by test_file_passes_rerun_verify)."""
+    yield
+    written = sorted(p for p in tmp_path.rglob("*.rrd") if p.is_file())
+    if written:
+        verify(*written)
+
+
+def test_file_passes_rerun_verify(run):
+    verify(run[0])
 
 
 def test_design_entities_and_timelines_are_present(run):
@@ -103,7 +121,7 @@ def test_design_entities_and_timelines_are_present(run):
 def test_one_scan_and_one_ranges_row_per_logged_step(run):
     path, steps = run
     store = read_recording(path)
-    assert len(rows(store, "/world/scan")) == steps
+    assert len(rows(store, "/world/robot/scan")) == steps
     assert len(rows(store, "/scan/ranges")) == steps
     assert len(rows(store, "/world/robot")) == steps
 
@@ -175,7 +193,7 @@ def test_robot_pose_and_path_follow_the_steps(run):
 
 
 def test_thinned_paths_keep_recent_points():
-    index, sizes = recording._thinned_prefixes(np.array([1, 9, 13]), keep=8, stride=4)
+    index, sizes = thinned_prefixes(np.array([1, 9, 13]), keep=8, stride=4)
     rows_ = np.split(index, np.cumsum(sizes)[:-1])
     assert [list(r) for r in rows_] == [[0], list(range(9)), [0, 4, *range(5, 13)]]
 
@@ -276,20 +294,63 @@ def test_map_camera_frames_the_whole_map_with_a_margin(env):
     assert z == pytest.approx(recording.camera_height_m(extent, 0.7))
     assert z > 1.3 * max(extent.width_m, extent.height_m)
     # A taller viewer (notebook 00 uses height=640) makes the map view narrower: camera higher.
-    assert recording._view_aspect(3 / 5, 1.0, (640, 640)) < recording._view_aspect(3 / 5, 1.0)
+    assert _view_aspect(3 / 5, 1.0, (640, 640)) < _view_aspect(3 / 5, 1.0)
     with pytest.raises(ValueError, match="aspect"):
         recording.camera_height_m(extent, 0.0)
 
 
-def test_notebook_helper_does_nothing_without_viewer(env, monkeypatch, tmp_path, run):
-    monkeypatch.setenv("EXPLORE_KIT_NO_VIEWER", "1")
+class FakeViewer:
+    """Stands in for rerun.notebook.Viewer: remembers what it was given and whether it was shown."""
+
+    made: list = []
+
+    def __init__(self, *, recording, width, height, blueprint):
+        self.recording, self.width, self.height, self.blueprint = recording, width, height, blueprint
+        self.displayed = 0
+        FakeViewer.made.append(self)
+
+    def display(self):
+        self.displayed += 1
+
+
+@pytest.fixture
+def fake_viewer(monkeypatch):
+    import rerun.notebook
+
+    monkeypatch.setattr(rerun.notebook, "Viewer", FakeViewer)
+    monkeypatch.delenv("EXPLORE_KIT_NO_VIEWER", raising=False)
+    FakeViewer.made = []
+    return FakeViewer
+
+
+def test_notebook_viewer_shows_a_file_with_its_roots_and_a_memory_recorder_live(env, fake_viewer, run):
+    import rerun as rr
+    import rerun.blueprint as rrb
+
     assert os.environ.get("RERUN_NOTEBOOK_ASSET")  # set when the module was imported
+    recording.show_in_notebook(run[0], height=640)
+    (shown,) = fake_viewer.made
+    assert shown.displayed == 1 and shown.height == 640
+    assert isinstance(shown.blueprint, rrb.Blueprint)
+    assert isinstance(shown.recording, rr.RecordingStream)  # a stream replaying the file
+    memory = Recorder(None, properties={"map": "map2"}, blueprint="fig6")
+    memory.log_map(env.map)
+    recording.show_in_notebook(memory)
+    live = fake_viewer.made[-1]
+    assert live.recording is memory.stream and live.displayed == 1  # follows the recorder
+    assert isinstance(live.blueprint, rrb.Blueprint)
+    memory.close()
+
+
+def test_notebook_viewer_is_not_made_with_no_viewer_set(env, fake_viewer, monkeypatch, tmp_path, run):
+    monkeypatch.setenv("EXPLORE_KIT_NO_VIEWER", "1")
     memory = Recorder(None, properties={"map": "map2"})
     memory.log_map(env.map)
     started = time.perf_counter()
-    assert recording.show_in_notebook(memory) is None
-    assert recording.show_in_notebook(run[0]) is None
+    recording.show_in_notebook(memory)
+    recording.show_in_notebook(run[0])
     assert time.perf_counter() - started < 1.0
+    assert fake_viewer.made == []
     with pytest.raises(FileNotFoundError):
         recording.show_in_notebook(tmp_path / "missing.rrd")
     memory.close()
@@ -346,7 +407,7 @@ def test_total_step_is_strictly_increasing_across_episodes(env, tmp_path):
                     break
             recorder.log_episode({"episode": episode, "steps": info["step"]})
     store = read_recording(path)
-    scan = sorted(rows(store, "/world/scan"), key=lambda r: (r["episode"], r["step"]))
+    scan = sorted(rows(store, "/world/robot/scan"), key=lambda r: (r["episode"], r["step"]))
     total = [r["total_step"] for r in scan]
     assert len(scan) > 3 and {r["episode"] for r in scan} == {0, 2, 3}
     assert all(a < b for a, b in zip(total, total[1:])), total
@@ -374,18 +435,58 @@ def test_explored_grid_must_match_the_map(env, tmp_path):
                               reward_extrinsic=0.0, reward_intrinsic=0.0)
 
 
-def test_scan_hits_can_be_computed_from_the_ranges(env, tmp_path):
-    """set_lidar + scan_xy=None gives the same points as env.scan_points()."""
-    path = tmp_path / "lidar.rrd"
-    env.reset(seed=1)
+def to_world(points_xy: np.ndarray, pose) -> np.ndarray:
+    """Robot-frame points [m] placed in the world by the pose (x [m], y [m], heading [rad])."""
+    x, y, heading = pose
+    c, s = math.cos(heading), math.sin(heading)
+    return np.stack([x + c * points_xy[:, 0] - s * points_xy[:, 1],
+                     y + s * points_xy[:, 0] + c * points_xy[:, 1]], axis=1)
+
+
+def test_scan_is_a_child_of_the_robot_in_the_robot_frame(env, tmp_path):
+    """The scan lives at world/robot/scan: beam i's hit is at range_i * max_range * (cos, sin)
+    of its angle, and the robot's Transform3D (the pose) puts it where env.scan_points() says."""
+    path = tmp_path / "frame.rrd"
+    env.reset(seed=2)
+    pose, ranges = env.pose, env.ranges.copy()
+    assert abs(math.sin(pose[2])) > 0.1  # a turned robot: the frames differ
     with Recorder(path) as recorder:
         recorder.log_map(env.map)
-        recorder.set_lidar(env.world.beam_angles, env.config.max_range_m)
-        recorder.log_step(episode=0, step=0, pose=env.pose, ranges=env.ranges, scan_xy=None,
+        recorder.set_lidar(beam_angles_rad(env.config), env.config.max_range_m)
+        recorder.log_step(episode=0, step=0, pose=pose, ranges=ranges, scan_xy=None,
                           explored=env.coverage.explored, reward_extrinsic=0.0, reward_intrinsic=0.0)
-        with pytest.raises(ValueError, match="set_lidar"):
-            Recorder(None).log_step(episode=0, step=0, pose=env.pose, ranges=env.ranges, scan_xy=None,
-                                    explored=None, reward_extrinsic=0.0, reward_intrinsic=0.0)
-    (row,) = rows(read_recording(path), "/world/scan")
+    store = read_recording(path)
+    assert "/world/robot/scan" in store.schema().entity_paths()
+    assert "/world/scan" not in store.schema().entity_paths()
+    (row,) = rows(store, "/world/robot/scan")
     points = np.array(row["Points3D:positions"])
-    np.testing.assert_allclose(points[:, :2], env.scan_points(), atol=1e-4)
+    hit = ranges < 1.0
+    beam = int(np.flatnonzero(hit)[0])              # a known beam: the first that hits
+    angle = beam_angles_rad(env.config)[beam]
+    dist = ranges[beam] * env.config.max_range_m
+    np.testing.assert_allclose(points[0], [dist * math.cos(angle), dist * math.sin(angle),
+                                           recording.SCAN_Z_M], atol=1e-4)
+    assert len(points) == hit.sum()
+    (robot,) = rows(store, "/world/robot")
+    assert robot["Transform3D:translation"][0][:2] == pytest.approx(pose[:2], abs=1e-5)
+    qz, qw = robot["Transform3D:quaternion"][0][2:]
+    assert 2 * math.atan2(qz, qw) == pytest.approx(pose[2], abs=1e-5)
+    np.testing.assert_allclose(to_world(points[:, :2], pose), env.scan_points(), atol=1e-4)
+
+
+def test_scan_given_in_the_world_is_stored_in_the_robot_frame(env, tmp_path):
+    """log_step(scan_xy=env.scan_points()) and set_lidar + scan_xy=None store the same points."""
+    env.reset(seed=1)
+    for name, scan_xy in (("given.rrd", env.scan_points()), ("computed.rrd", None)):
+        with Recorder(tmp_path / name) as recorder:
+            recorder.log_map(env.map)
+            recorder.set_lidar(env.world.beam_angles, env.config.max_range_m)
+            recorder.log_step(episode=0, step=0, pose=env.pose, ranges=env.ranges, scan_xy=scan_xy,
+                              explored=env.coverage.explored, reward_extrinsic=0.0, reward_intrinsic=0.0)
+    given, computed = (np.array(rows(read_recording(tmp_path / name), "/world/robot/scan")[0]
+                                ["Points3D:positions"]) for name in ("given.rrd", "computed.rrd"))
+    np.testing.assert_allclose(given, computed, atol=1e-4)
+    np.testing.assert_allclose(to_world(given[:, :2], env.pose), env.scan_points(), atol=1e-4)
+    with pytest.raises(ValueError, match="set_lidar"):
+        Recorder(None).log_step(episode=0, step=0, pose=env.pose, ranges=env.ranges, scan_xy=None,
+                                explored=None, reward_extrinsic=0.0, reward_intrinsic=0.0)

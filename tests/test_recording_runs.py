@@ -1,23 +1,16 @@
 """Recordings made by the trainer and the evaluator themselves (not by a hand-written loop)."""
 
-import subprocess
 from dataclasses import replace
-
 
 from explore_kit.config import EnvConfig, quick
 from explore_kit.recording import Recorder, read_recording, recording_properties, roots_in
 from explore_kit.train import evaluate, train
-from test_recording import DESIGN_ENTITIES, rerun_cli, rows
+from test_recording import DESIGN_ENTITIES, rows, verify
+from test_recording import every_written_recording_passes_rerun_verify  # noqa: F401 (autouse)
 
 
 def tiny():
     return replace(quick(), episodes=4, env=EnvConfig(max_steps=30))
-
-
-def verify(path):
-    result = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True,
-                            text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
 
 
 def test_quick_train_recording(tmp_path):
@@ -32,7 +25,7 @@ def test_quick_train_recording(tmp_path):
     assert {"episode", "step"} <= {c.name for c in schema.index_columns()}
     # Per-step data for episodes 0 and 2 only (record_every=2): their steps plus each reset.
     logged = sum(history[e]["steps"] + 1 for e in (0, 2))
-    assert len(rows(store, "/world/scan")) == logged
+    assert len(rows(store, "/world/robot/scan")) == logged
     assert len(rows(store, "/curves/steps")) == len(history)  # curves every episode
     assert recording_properties(path)["reward"] == "curiosity"
 
@@ -50,5 +43,5 @@ def test_evaluate_recording_of_two_policies_side_by_side(tmp_path):
     store = read_recording(path)
     assert set(roots_in(path)) >= {"curiosity", "extrinsic"}
     for root, logged in counts.items():
-        assert len(rows(store, f"/{root}/world/scan")) == logged
+        assert len(rows(store, f"/{root}/world/robot/scan")) == logged
         assert f"/{root}/world/map" in store.schema().entity_paths()

@@ -2,41 +2,39 @@
 
 The pieces, in the order a notebook meets them:
 
+- `MLP`: nn.Sequential(Linear, ReLU, Linear, ReLU, Linear), weights drawn from a seeded generator.
 - `QNetwork`: Q(s, .; w), 200 LiDAR ranges in, 3 Q-values out (200-64-64-3, Sec. III-F).
 - `ReplayBuffer`: the experience replay memory (ERM) of (S_t, A_t, R_t, S_t+1, done).
 - `dqn_target` (Eq. 6) and `double_dqn_target` (Eq. 7): the two TD targets, side by side.
-- `td_loss`: Huber or squared TD error and its gradient.
+- `td_loss`: the Huber or squared TD error.
 - `DDQNAgent`: epsilon-greedy `act`, one gradient step `update`, `sync_target`, `save`.
 - `load_policy`: a saved Q-network back, ready for a greedy test run.
 
-Speed. Training takes one gradient step of each network per env step (Sec. IV-A), so on one CPU
-core the nets must cost well under a millisecond per step. On nets this small, torch's fixed
-per-call costs outweigh the arithmetic: autograd's bookkeeping costs more than the matrix
-products, `torch.optim.Adam` spends 50-170 us per step in Python machinery, and even a
-`no_grad` block costs microseconds. So `FlatMLP` keeps all weights of a network in one flat
-tensor (Adam is then seven tensor ops, class `Adam`), writes out the backward pass by hand (the
-chain rule in four lines), and runs its fast paths (`predict`, `activations`) on detached views
-of the weights, which autograd ignores without any context manager. One `DDQNAgent.update`
-takes about half the time of the same step with autograd and torch.optim.Adam, and gives the
-same numbers (the tests check it step for step). The networks are still ordinary `nn.Module`s:
-`net(x)` runs with autograd as usual.
+Two backends, `AgentConfig.backend`, one agent. "torch" is the code to read: `nn.Sequential`
+networks, `loss.backward()` and `torch.optim.Adam`, as in CleanRL's dqn.py. "fast", the default,
+runs the same step inside the same methods with `explore_kit.fastnets`: all weights of a net in
+one flat tensor, the backward pass written out by hand, and an Adam of seven tensor ops on the
+flat tensor. On these tiny nets torch's fixed per-call costs (autograd's bookkeeping, Adam's
+Python loop over the parameters) outweigh the arithmetic, so the fast backend takes about half
+the time per update (measured on 2 shared cores, median of interleaved rounds: 0.53 ms against
+1.1 ms for `DDQNAgent.update`, 0.38 against 0.86 ms for `Curiosity.update`). It trained the
+reference run in results/, so a seed gives that run's numbers bit for bit. Both backends start
+from the same weights for a seed, give the same losses and weights to about 1e-7 relative over
+hundreds of updates (here even the same bits with batches of 64; fastnets says why that is
+luck), and read and write the same state dicts (keys layers.0.weight, layers.0.bias, ...; the
+Adam moments in one flat form).
 
-Two settings are the caller's job, once, before training (neither is set at import):
-
-    torch.set_num_threads(1)        # small matrices: extra threads cost more than they give,
-                                    # and on a busy machine a waiting thread stalls every op
-    torch.set_flush_denormal(True)  # with zero gradients (dead ReLU units) Adam's first moment
-                                    # decays into denormal floats and, by rounding, stays there;
-                                    # the CPU handles those many times slower
-
-Results are bitwise reproducible for a seed on the same machine, torch version, thread count
-and denormal setting.
+Torch settings for nets this small (one thread, denormals flushed to zero) are made in one
+place, `explore_kit.runtime.set_torch_for_small_nets()`, which training and evaluation call;
+nothing is set at import. Results are bitwise reproducible for a seed on the same machine,
+torch version, thread count, denormal setting and backend.
 """
 
 from __future__ import annotations
 
 import errno
 import math
+from collections import OrderedDict
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
@@ -45,6 +43,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from . import fastnets
 from .config import AgentConfig
 
 LOSSES = ("huber", "mse")
@@ -53,181 +52,82 @@ LOSSES = ("huber", "mse")
 # --- networks -----------------------------------------------------------------------------------
 
 
-def _views(flat: torch.Tensor, shapes: Sequence[tuple[int, ...]]) -> list[torch.Tensor]:
-    """Consecutive views of a 1-D tensor with the given shapes (they share its memory)."""
-    views, offset = [], 0
-    for shape in shapes:
-        size = math.prod(shape)
-        views.append(flat[offset:offset + size].view(shape))
-        offset += size
-    return views
+class MLP(nn.Sequential):
+    """A fully connected network: nn.Sequential(Linear, ReLU, ..., Linear), linear output.
 
-
-def _linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
-    """x W^T + b for one input vector x (n_in,) or a batch (B, n_in): one torch op either way
-    (F.linear on a vector costs several)."""
-    if x.dim() == 1:
-        return torch.addmv(bias, weight, x)
-    return torch.addmm(bias, x, weight.t())
-
-
-class FlatMLP(nn.Module):
-    """A fully connected network, ReLU after every hidden layer, linear output layer.
-
-    The layers are ordinary `nn.Linear`s, so `print(net)`, `net(x)` (with autograd) and
-    `net.state_dict()` work as usual, but all their weights and biases are views into one flat
-    tensor `flat_params`, and `backward` writes dLoss/dparams into the matching views of
-    `flat_grads`. `predict` and `activations` run the same layers on detached views of the same
-    memory: no autograd graph, no context manager, fewer microseconds. Copy weights with
-    `flat_params.copy_` or `load_state_dict`; `.to()`, `deepcopy` and `load_state_dict(...,
-    assign=True)` would replace the views and cut them off from the flat tensors.
+    The Linear layers are named "0", "1", ... and the ReLUs "relu0", "relu1", ..., so the
+    state_dict keys (0.weight, 0.bias, 1.weight, ...) count weight layers, as
+    `fastnets.FlatMLP`'s do.
 
     sizes: layer widths from input to output, e.g. (200, 64, 64, 3).
     generator: torch.Generator for the initial weights (None: torch's global generator).
     """
 
     def __init__(self, sizes: Sequence[int], generator: torch.Generator | None = None):
-        super().__init__()
-        self.sizes = tuple(int(size) for size in sizes)
-        if len(self.sizes) < 2 or min(self.sizes) < 1:
-            raise ValueError(f"An MLP needs at least two positive layer sizes, got {self.sizes}.")
-        shapes = []
-        for n_in, n_out in zip(self.sizes[:-1], self.sizes[1:]):
-            shapes += [(n_out, n_in), (n_out,)]
-        n_params = sum(math.prod(shape) for shape in shapes)
-        self.flat_params = torch.zeros(n_params)
-        self.flat_grads = torch.zeros(n_params)
-        params, grads = _views(self.flat_params, shapes), _views(self.flat_grads, shapes)
-        self.weight_grads, self.bias_grads = grads[0::2], grads[1::2]
-        self.layers = nn.ModuleList()
-        for weight, bias in zip(params[0::2], params[1::2]):
-            layer = nn.utils.skip_init(nn.Linear, weight.shape[1], weight.shape[0])
-            layer.weight, layer.bias = nn.Parameter(weight), nn.Parameter(bias)
-            self.layers.append(layer)
-        # The same Parameters in plain lists (nn.Module attribute lookups cost microseconds),
-        # and detached views of them, which autograd ignores.
-        self.weights = [layer.weight for layer in self.layers]
-        self.biases = [layer.bias for layer in self.layers]
-        self.weight_data = [weight.detach() for weight in self.weights]
-        self.bias_data = [bias.detach() for bias in self.biases]
+        sizes = tuple(int(size) for size in sizes)
+        if len(sizes) < 2 or min(sizes) < 1:
+            raise ValueError(f"An MLP needs at least two positive layer sizes, got {sizes}.")
+        layers = OrderedDict()
+        for index, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+            # skip_init: no draw from torch's global RNG; reset_parameters draws from `generator`.
+            layers[str(index)] = nn.utils.skip_init(nn.Linear, n_in, n_out)
+            if index < len(sizes) - 2:
+                layers[f"relu{index}"] = nn.ReLU()
+        super().__init__(layers)
+        self.sizes = sizes
         self.reset_parameters(generator)
 
     @torch.no_grad()
     def reset_parameters(self, generator: torch.Generator | None = None) -> None:
         """torch's default nn.Linear init, drawn from `generator`: weights and biases uniform
-        in [-1/sqrt(n_in), 1/sqrt(n_in)]."""
-        for layer in self.layers:
-            bound = 1.0 / math.sqrt(layer.in_features)
-            layer.weight.uniform_(-bound, bound, generator=generator)
-            layer.bias.uniform_(-bound, bound, generator=generator)
+        in [-1/sqrt(n_in), 1/sqrt(n_in)], layer by layer, weight before bias."""
+        for layer in self:
+            if isinstance(layer, nn.Linear):
+                bound = 1.0 / math.sqrt(layer.in_features)
+                layer.weight.uniform_(-bound, bound, generator=generator)
+                layer.bias.uniform_(-bound, bound, generator=generator)
 
-    @staticmethod
-    def _layer_outputs(x: torch.Tensor, weights, biases) -> list[torch.Tensor]:
-        """[x, h_1, ..., h_L] with h_k = ReLU(h_{k-1} W_k^T + b_k), the last layer linear."""
-        outputs = [x]
-        last = len(weights) - 1
-        for index, (weight, bias) in enumerate(zip(weights, biases)):
-            x = _linear(x, weight, bias)
-            if index < last:
-                x = torch.relu(x)
-            outputs.append(x)
-        return outputs
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """The network output for input x (shape (n_in,) or (B, n_in)), with autograd."""
-        return self._layer_outputs(x, self.weights, self.biases)[-1]
-
-    def activations(self, x: torch.Tensor) -> list[torch.Tensor]:
-        """The output of every layer for input x (shape (n_in,) or (B, n_in)), without an
-        autograd graph: [x, h_1, ..., h_L], as `backward` needs them."""
-        return self._layer_outputs(x, self.weight_data, self.bias_data)
-
+    @torch.no_grad()
     def predict(self, x: torch.Tensor) -> torch.Tensor:
-        """The network output for input x, without an autograd graph (same numbers as net(x))."""
-        return self._layer_outputs(x, self.weight_data, self.bias_data)[-1]
-
-    def backward(self, activations: list[torch.Tensor], grad_output: torch.Tensor) -> None:
-        """Backpropagation by hand: write dL/dW and dL/db of every layer into `flat_grads`.
-
-        activations: `self.activations(x)` for a batch x of shape (B, n_in).
-        grad_output: dL/dy for the network output y, shape (B, n_out).
-        For a layer y = h W^T + b whose input h = ReLU(z) comes from the layer below:
-            dL/dW = (dL/dy)^T h,   dL/db = sum over the batch of dL/dy,
-            dL/dh = (dL/dy) W,     dL/dz = dL/dh * ReLU'(z), with ReLU'(z) = 1 if h > 0 else 0.
-        The gradients overwrite `flat_grads` (no accumulation, nothing to zero).
-        """
-        grad = grad_output
-        for index in reversed(range(len(self.weights))):
-            layer_input = activations[index]
-            torch.mm(grad.t(), layer_input, out=self.weight_grads[index])
-            torch.sum(grad, dim=0, out=self.bias_grads[index])
-            if index > 0:
-                grad = grad.mm(self.weight_data[index])
-                grad.mul_(layer_input.sign())  # h = ReLU(z) >= 0, so sign(h) is ReLU'(z)
+        """The output for input x without an autograd graph (for targets and acting)."""
+        return self(x)
 
 
-class QNetwork(FlatMLP):
+def mlp(sizes: Sequence[int], generator: torch.Generator | None = None,
+        backend: str = "torch") -> nn.Module:
+    """An `MLP` ("torch") or the same network, same initial weights, as a `fastnets.FlatMLP`
+    ("fast"). Both have `predict(x)` (the output without an autograd graph) and `sizes`."""
+    layers = MLP(sizes, generator)
+    if fastnets.check_backend(backend) == "fast":
+        return fastnets.FlatMLP.copy_of(layers)
+    return layers
+
+
+class QNetwork(nn.Module):
     """Q(s, .; w): the LiDAR scan s in, one Q-value per action out (Sec. III-F).
 
     200 inputs (ranges in [0, 1]), hidden layers of 64 and 64 ReLU units, 3 linear outputs
     (0 forward, 1 left, 2 right). Q-values are in reward units (Eq. 8: -100 per collision).
+    backend: "torch" (`layers` is an `MLP`) or "fast" (a `fastnets.FlatMLP`); the same
+    state_dict either way.
     """
 
     def __init__(self, n_inputs: int = 200, n_actions: int = 3,
-                 hidden_sizes: Sequence[int] = (64, 64), generator: torch.Generator | None = None):
-        super().__init__((n_inputs, *hidden_sizes, n_actions), generator)
+                 hidden_sizes: Sequence[int] = (64, 64), generator: torch.Generator | None = None,
+                 backend: str = "torch"):
+        super().__init__()
+        self.layers = mlp((n_inputs, *hidden_sizes, n_actions), generator, backend)
+        self.sizes, self.backend = self.layers.sizes, backend
         self.n_inputs, self.n_actions = int(n_inputs), int(n_actions)
         self.hidden_sizes = tuple(self.sizes[1:-1])
 
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Q(s, a; w) for every action a: (n_actions,) for one scan, (B, n_actions) for B."""
+        return self.layers(obs)
 
-class Adam:
-    """Adam (Kingma & Ba, 2015) on one flat parameter tensor, computed as torch.optim.Adam does:
-
-        m <- b1 m + (1 - b1) g,         v <- b2 v + (1 - b2) g^2          (t-th step)
-        params <- params - lr * (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps)
-
-    params, grads: 1-D tensors of the same length (a FlatMLP's flat_params and flat_grads).
-    lr: learning rate alpha (Table I: 0.002).
-    """
-
-    def __init__(self, params: torch.Tensor, grads: torch.Tensor, lr: float,
-                 betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8):
-        self.params, self.grads = params, grads
-        self.lr, self.betas, self.eps = float(lr), betas, float(eps)
-        self.steps = 0
-        self.exp_avg = torch.zeros_like(params)     # m: first moment of the gradient
-        self.exp_avg_sq = torch.zeros_like(params)  # v: second moment of the gradient
-        self._denominator = torch.zeros_like(params)
-
-    def step(self) -> None:
-        """One Adam step with the gradients now in `grads`."""
-        beta1, beta2 = self.betas
-        self.steps += 1
-        self.exp_avg.lerp_(self.grads, 1.0 - beta1)
-        self.exp_avg_sq.mul_(beta2).addcmul_(self.grads, self.grads, value=1.0 - beta2)
-        bias_correction1 = 1.0 - beta1 ** self.steps
-        bias_correction2 = 1.0 - beta2 ** self.steps
-        torch.sqrt(self.exp_avg_sq, out=self._denominator)
-        self._denominator.div_(math.sqrt(bias_correction2)).add_(self.eps)
-        self.params.addcdiv_(self.exp_avg, self._denominator, value=-self.lr / bias_correction1)
-
-    def state_dict(self) -> dict:
-        """The step count and both moments (copies)."""
-        return {"steps": self.steps, "exp_avg": self.exp_avg.clone(),
-                "exp_avg_sq": self.exp_avg_sq.clone()}
-
-    def load_state_dict(self, state: dict, source: str = "the state dict") -> None:
-        """Restore `state_dict()`; ValueError naming `source` if it does not fit."""
-        moments = [state.get(key) if isinstance(state, dict) else None
-                   for key in ("exp_avg", "exp_avg_sq")]
-        if not isinstance(state, dict) or not isinstance(state.get("steps"), int) or any(
-                not isinstance(m, torch.Tensor) or m.shape != self.params.shape for m in moments):
-            raise ValueError(
-                f"{source} holds no Adam state for {self.params.numel()} parameters: expected "
-                f"keys 'steps', 'exp_avg', 'exp_avg_sq' as written by Adam.state_dict().")
-        self.steps = state["steps"]
-        self.exp_avg.copy_(moments[0])
-        self.exp_avg_sq.copy_(moments[1])
+    def predict(self, obs: torch.Tensor) -> torch.Tensor:
+        """The same Q-values without an autograd graph."""
+        return self.layers.predict(obs)
 
 
 # --- replay memory ------------------------------------------------------------------------------
@@ -327,7 +227,7 @@ def dqn_target(target_net: QNetwork, reward, next_obs, done, gamma: float) -> to
     The same network picks and evaluates the best next action, so noise in its estimates
     pushes Y up (the overestimation of Sec. II-B). (1 - done) drops the bootstrap term at a
     terminal state. reward (B,), next_obs (B, n_inputs), done (B,) in {0, 1}; returns Y (B,)
-    in reward units.
+    in reward units, without an autograd graph (a target is held fixed).
     """
     reward, next_obs, done = _as_float(reward), _as_float(next_obs), _as_float(done)
     next_value = target_net.predict(next_obs).max(dim=1).values
@@ -343,7 +243,7 @@ def double_dqn_target(online_net: QNetwork, target_net: QNetwork, reward, next_o
     The online net (weights w_t) selects the best next action, the target net (w'_t)
     evaluates it. (1 - done) drops the bootstrap term at a terminal state (a collision ends the
     episode); a truncated episode still bootstraps. reward (B,), next_obs (B, n_inputs),
-    done (B,) in {0, 1}; returns Y (B,) in reward units.
+    done (B,) in {0, 1}; returns Y (B,) in reward units, without an autograd graph.
     """
     reward, next_obs, done = _as_float(reward), _as_float(next_obs), _as_float(done)
     best_next_action = online_net.predict(next_obs).argmax(dim=1, keepdim=True)
@@ -351,26 +251,38 @@ def double_dqn_target(online_net: QNetwork, target_net: QNetwork, reward, next_o
     return reward + gamma * (1.0 - done) * next_value
 
 
-def td_loss(q: torch.Tensor, target: torch.Tensor, loss: str = "huber"):
-    """The TD loss over a batch and its gradient with respect to q.
+def td_loss(q: torch.Tensor, target: torch.Tensor, loss: str = "huber") -> torch.Tensor:
+    """The TD loss over a batch, a 0-d tensor (call .backward() on it).
 
     q: Q(S_t, A_t; w) of the batch (B,); target: Y of Eq. 7 (B,), both in reward units.
     loss "huber": mean of 0.5 d^2 where |d| <= 1, |d| - 0.5 elsewhere (d = q - Y), so the
     gradient is d clipped to [-1, 1]: DQN's error clipping (Mnih et al., 2015). A -100 collision
     then moves the weights no harder than any other large error. loss "mse": mean of d^2.
-    Returns (loss, dloss/dq), the loss as a 0-d tensor, the gradient (B,).
+    (`fastnets.td_loss_grad` is its gradient with respect to q, by hand.)
     """
-    error = q - target
     if loss == "huber":
-        return F.huber_loss(q, target, delta=1.0), error.clamp(-1.0, 1.0).div_(error.numel())
+        return F.huber_loss(q, target, delta=1.0)
     if loss == "mse":
-        return F.mse_loss(q, target), error.mul(2.0 / error.numel())
+        return F.mse_loss(q, target)
     raise ValueError(f"Unknown TD loss {loss!r}: use 'huber' or 'mse'.")
 
 
 def _as_float(x) -> torch.Tensor:
     """A float32 tensor of x (numpy arrays and float32 tensors are not copied)."""
     return torch.as_tensor(x, dtype=torch.float32)
+
+
+def adam(net: nn.Module, learning_rate: float, backend: str):
+    """The optimiser of a net: torch.optim.Adam ("torch"), or fastnets.Adam on the flat
+    weights of its `layers` ("fast"). The same maths (Kingma & Ba, 2015)."""
+    if backend == "fast":
+        return fastnets.Adam(net.layers.flat_params, net.layers.flat_grads, learning_rate)
+    return torch.optim.Adam(net.parameters(), lr=learning_rate, foreach=TORCH_ADAM_FOREACH)
+
+
+TORCH_ADAM_FOREACH = True
+"""torch.optim.Adam's foreach=True: one C++ call per formula for all parameters, not a Python
+loop over them (about 1.5x faster per update here; fused=True is no faster on the CPU)."""
 
 
 # --- the agent ----------------------------------------------------------------------------------
@@ -380,21 +292,22 @@ class DDQNAgent:
     """Double DQN (Sec. II-E): an online Q-network trained by Adam, a target network that copies
     it every few episodes (`sync_target`), epsilon-greedy actions.
 
-    config: AgentConfig (Table I). obs_dim: ranges per scan. n_actions: 3.
+    config: AgentConfig (Table I; config.backend picks "torch" or "fast", see the module
+    docstring). obs_dim: ranges per scan. n_actions: 3.
     seed: seeds the torch.Generator of the initial weights (same seed, same weights, bit for
-    bit); the global torch RNG is not touched.
+    bit, whatever the backend); the global torch RNG is not touched.
     """
 
     def __init__(self, config: AgentConfig, obs_dim: int = 200, n_actions: int = 3, seed: int = 0):
         if config.loss not in LOSSES:
             raise ValueError(f"Unknown AgentConfig.loss {config.loss!r}: use 'huber' or 'mse'.")
-        self.config = config
+        self.config, self.backend = config, fastnets.check_backend(config.backend)
         self.obs_dim, self.n_actions, self.gamma = int(obs_dim), int(n_actions), config.gamma
         generator = torch.Generator().manual_seed(seed)
-        self.online = QNetwork(obs_dim, n_actions, config.hidden_sizes, generator)
-        self.target = QNetwork(obs_dim, n_actions, config.hidden_sizes, generator)
+        self.online = QNetwork(obs_dim, n_actions, config.hidden_sizes, generator, self.backend)
+        self.target = QNetwork(obs_dim, n_actions, config.hidden_sizes, generator, self.backend)
         self.sync_target()  # the target net starts as a copy of the online net
-        self.optimizer = Adam(self.online.flat_params, self.online.flat_grads, config.learning_rate)
+        self.optimizer = adam(self.online, config.learning_rate, self.backend)
 
     # acting
 
@@ -428,32 +341,46 @@ class DDQNAgent:
         Minimises td_loss(Q(S_t, A_t; w), Y) with Y from Eq. 7 (config.loss: "huber", DQN's
         error clipping, or "mse"). Only the online net changes.
         """
-        target = self.td_target(batch.reward, batch.next_obs, batch.done)
-        activations = self.online.activations(batch.obs)
-        q_all = activations[-1]
+        target = self.td_target(batch.reward, batch.next_obs, batch.done)  # no graph: Y is fixed
+        if self.backend == "fast":
+            return self._fast_update(batch, target)
+        q = self.online(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)  # Q(S_t, A_t)
+        loss = td_loss(q, target, self.config.loss)
+        self.optimizer.zero_grad()
+        loss.backward()
+        self.optimizer.step()
+        return loss.item()
+
+    def _fast_update(self, batch: Batch, target: torch.Tensor) -> float:
+        """`update` on the fast backend: the same loss, its gradient by hand (fastnets)."""
+        layers = self.online.layers
+        activations = layers.activations(batch.obs)
         action = batch.action.unsqueeze(1)
-        q = q_all.gather(1, action).squeeze(1)
-        loss, grad_q = td_loss(q, target, self.config.loss)
+        q = activations[-1].gather(1, action).squeeze(1)
+        loss = td_loss(q, target, self.config.loss)
         # Only the Q-value of the action taken gets a gradient.
-        grad_output = torch.zeros_like(q_all).scatter_(1, action, grad_q.unsqueeze(1))
-        self.online.backward(activations, grad_output)
+        grad_q = fastnets.td_loss_grad(q, target, self.config.loss)
+        layers.backward(activations, torch.zeros_like(activations[-1]).scatter_(
+            1, action, grad_q.unsqueeze(1)))
         self.optimizer.step()
         return float(loss)
 
     def sync_target(self) -> None:
         """w' <- w: copy the online weights into the target network (every 7 episodes)."""
-        self.target.flat_params.copy_(self.online.flat_params)
+        self.target.load_state_dict(self.online.state_dict())
 
     # saving
 
     def state_dict(self) -> dict:
-        """{"online", "target": QNetwork state_dicts, "optimizer": Adam state} (copies)."""
+        """{"online", "target": QNetwork state_dicts, "optimizer": Adam state} (copies), the
+        same for both backends."""
         return {"online": _copy(self.online.state_dict()),
                 "target": _copy(self.target.state_dict()),
-                "optimizer": self.optimizer.state_dict()}
+                "optimizer": fastnets.adam_state_dict(self.optimizer)}
 
     def load_state_dict(self, state: dict, source: str = "the state dict") -> None:
-        """Restore `state_dict()`; ValueError naming `source` if it does not fit this agent."""
+        """Restore `state_dict()` (of either backend); ValueError naming `source` if it does
+        not fit this agent."""
         if not isinstance(state, dict) or not {"online", "target", "optimizer"} <= state.keys():
             raise ValueError(f"{source} is not a DDQNAgent state: expected keys 'online', "
                              f"'target' and 'optimizer'.")
@@ -462,9 +389,9 @@ class DDQNAgent:
             if sizes != self.online.sizes:
                 raise ValueError(f"{source} holds a {name} Q-network of layer sizes {sizes}, "
                                  f"but this agent's are {self.online.sizes}.")
+        fastnets.load_adam_state_dict(self.optimizer, state["optimizer"], f"{source} ['optimizer']")
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
-        self.optimizer.load_state_dict(state["optimizer"], f"{source} ['optimizer']")
 
     def save(self, path) -> None:
         """Write `state_dict()` to `path` with torch.save (read back with `load_policy`).
@@ -536,12 +463,14 @@ def q_network_sizes(state, source: str = "the state dict") -> tuple[int, ...]:
     return tuple(sizes)
 
 
-def load_policy(path, n_inputs: int | None = 200, n_actions: int | None = 3) -> QNetwork:
-    """The online Q-network of a file written by `DDQNAgent.save` (or a bare QNetwork
-    state_dict), with the hidden layer sizes read from the file.
+def load_policy(path, n_inputs: int | None = 200, n_actions: int | None = 3,
+                backend: str = "fast") -> QNetwork:
+    """The online Q-network of a file written by `DDQNAgent.save` with either backend (or a
+    bare QNetwork state_dict), with the hidden layer sizes read from the file.
 
     n_inputs: the ranges per scan the env gives (EnvConfig().n_beams = 200); n_actions: the
-    env's actions (3: forward, left, right); None skips that check.
+    env's actions (3: forward, left, right); None skips that check. backend: of the returned
+    QNetwork; "fast" (the default) acts with the numbers, and the speed, of training's nets.
     FileNotFoundError if the file is missing; ValueError in one sentence naming the file if it
     is corrupt, holds no Q-network, maps another number of inputs or actions, or holds NaN or
     infinite weights.
@@ -562,6 +491,6 @@ def load_policy(path, n_inputs: int | None = 200, n_actions: int | None = 3) -> 
             raise ValueError(f"Checkpoint {path} holds {bad} NaN or infinite weights in {key} "
                              f"(of {tensor.numel()}), so its Q-values are not numbers.")
     # A throwaway generator: the initial weights are overwritten, and torch's global RNG stays put.
-    net = QNetwork(sizes[0], sizes[-1], sizes[1:-1], generator=torch.Generator())
+    net = QNetwork(sizes[0], sizes[-1], sizes[1:-1], torch.Generator(), backend)
     net.load_state_dict(state)
     return net.eval()

@@ -76,6 +76,11 @@ class AgentConfig:
     """Exploration rate after the decay (not in the paper)."""
     epsilon_decay_episodes: int = 300
     """Episodes over which epsilon falls linearly from start to end (not in the paper)."""
+    backend: str = "fast"
+    """How the networks are trained (not in the paper): "torch" (nn.Sequential, autograd,
+    torch.optim.Adam: the code to read) or "fast" (explore_kit.fastnets: flat weights, a
+    hand-written backward pass, faster per update). Same initial weights and the same numbers
+    up to float32 rounding (explore_kit.fastnets); "fast" trained the reference run in results/."""
 
 
 @dataclass(frozen=True)

@@ -8,9 +8,9 @@ the model keeps learning from the replay memory, so the reward of a familiar tra
 - `prediction_error`: Eq. 9, as Pathak et al. compute it ("mse") or as printed ("signed").
 - `Curiosity`: the model, its Adam optimiser, `intrinsic_reward` and `update`.
 
-The network and its Adam are the ones of `explore_kit.agent` (one flat weight tensor and a
-hand-written backward pass; see that module for why, and for the two torch settings the
-caller should make before training).
+Two backends, as for the Q-network (see `explore_kit.agent`): "torch", the code to read
+(`nn.Sequential`, `loss.backward()`, `torch.optim.Adam`), and "fast", the default, the same
+step on the flat weights and hand-written backward pass of `explore_kit.fastnets`.
 """
 
 from __future__ import annotations
@@ -18,8 +18,11 @@ from __future__ import annotations
 from typing import Sequence
 
 import torch
+import torch.nn.functional as F
+from torch import nn
 
-from .agent import Adam, FlatMLP, read_checkpoint
+from . import fastnets
+from .agent import adam, mlp, read_checkpoint
 from .config import CuriosityConfig
 
 ERRORS = ("mse", "signed")
@@ -56,20 +59,25 @@ def prediction_error(pred: torch.Tensor, target: torch.Tensor, error: str = "mse
     raise ValueError(f"Unknown prediction error {error!r}: use 'mse' or 'signed'.")
 
 
-class ForwardModel(FlatMLP):
+class ForwardModel(nn.Module):
     """f(S_t, A_t; theta) = S'_t+1 (Sec. III-E, Fig. 4; sizes from Sec. III-F).
 
     Input: the scan (obs_dim ranges in [0, 1]) followed by `action_feature(A_t)`, 201 numbers.
     Hidden layers of 64 and 64 ReLU units, a linear output of obs_dim predicted ranges.
-    `model(obs, action)` runs with autograd; the inherited `predict` and `activations` take the
-    201 inputs already joined (`inputs(obs, action)`) and build no graph.
+    `model(obs, action)` runs with autograd; `predict` takes the 201 inputs already joined
+    (`inputs(obs, action)`) and builds no graph.
+    backend: "torch" (`layers` is an agent.MLP) or "fast" (a fastnets.FlatMLP); the same
+    state_dict either way.
     """
 
     def __init__(self, obs_dim: int = 200, hidden_sizes: Sequence[int] = (64, 64),
-                 n_actions: int = 3, generator: torch.Generator | None = None):
+                 n_actions: int = 3, generator: torch.Generator | None = None,
+                 backend: str = "torch"):
         if n_actions < 2:
             raise ValueError(f"The forward model needs at least 2 actions, got {n_actions}.")
-        super().__init__((obs_dim + 1, *hidden_sizes, obs_dim), generator)
+        super().__init__()
+        self.layers = mlp((obs_dim + 1, *hidden_sizes, obs_dim), generator, backend)
+        self.sizes, self.backend = self.layers.sizes, backend
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
 
     def inputs(self, obs, action) -> torch.Tensor:
@@ -79,7 +87,11 @@ class ForwardModel(FlatMLP):
 
     def forward(self, obs, action) -> torch.Tensor:
         """S'_t+1 predicted from S_t and A_t: (obs_dim,) or (B, obs_dim) ranges."""
-        return super().forward(self.inputs(obs, action))
+        return self.layers(self.inputs(obs, action))
+
+    def predict(self, inputs: torch.Tensor) -> torch.Tensor:
+        """S'_t+1 from `inputs(obs, action)`, without an autograd graph."""
+        return self.layers.predict(inputs)
 
 
 class Curiosity:
@@ -87,18 +99,20 @@ class Curiosity:
 
     config: CuriosityConfig (hidden sizes, Adam learning rate 0.002, error "mse"/"signed").
     The caller adds config.scale * intrinsic_reward(...) to the extrinsic reward.
-    seed: seeds the torch.Generator of the initial weights; the global RNG is not touched.
+    seed: seeds the torch.Generator of the initial weights (the same weights for both
+    backends); the global RNG is not touched.
+    backend: "torch" or "fast", as AgentConfig.backend (train passes that one).
     """
 
     def __init__(self, config: CuriosityConfig, obs_dim: int = 200, seed: int = 0,
-                 n_actions: int = 3):
+                 n_actions: int = 3, backend: str = "fast"):
         if config.error not in ERRORS:
             raise ValueError(f"Unknown CuriosityConfig.error {config.error!r}: use 'mse' or "
                              f"'signed'.")
-        self.config = config
+        self.config, self.backend = config, fastnets.check_backend(backend)
         generator = torch.Generator().manual_seed(seed)
-        self.model = ForwardModel(obs_dim, config.hidden_sizes, n_actions, generator)
-        self.optimizer = Adam(self.model.flat_params, self.model.flat_grads, config.learning_rate)
+        self.model = ForwardModel(obs_dim, config.hidden_sizes, n_actions, generator, backend)
+        self.optimizer = adam(self.model, config.learning_rate, backend)
         # The model input of one transition, rewritten every env step (cheaper than a new one).
         self._one_input = torch.zeros(obs_dim + 1)
 
@@ -120,18 +134,30 @@ class Curiosity:
         batch: a replay `Batch` (obs, action, next_obs are used), B transitions. The model is
         always trained on the squared error, whatever config.error the reward uses.
         """
-        activations = self.model.activations(self.model.inputs(batch.obs, batch.action))
+        if self.backend == "fast":
+            return self._fast_update(batch)
+        loss = F.mse_loss(self.model(batch.obs, batch.action), batch.next_obs)
+        self.optimizer.zero_grad()
+        loss.backward()
+        self.optimizer.step()
+        return loss.item()
+
+    def _fast_update(self, batch) -> float:
+        """`update` on the fast backend: the same loss, its gradient by hand (fastnets)."""
+        layers = self.model.layers
+        activations = layers.activations(self.model.inputs(batch.obs, batch.action))
         difference = activations[-1] - batch.next_obs
         loss = difference.square().mean()
         # d/dpred of mean((pred - next)^2) over all B * obs_dim numbers.
-        self.model.backward(activations, difference.mul_(2.0 / difference.numel()))
+        layers.backward(activations, difference.mul_(2.0 / difference.numel()))
         self.optimizer.step()
         return float(loss)
 
     def state_dict(self) -> dict:
-        """{"model": ForwardModel state_dict, "optimizer": Adam state} (copies)."""
+        """{"model": ForwardModel state_dict, "optimizer": Adam state} (copies), the same for
+        both backends."""
         model = {key: value.detach().clone() for key, value in self.model.state_dict().items()}
-        return {"model": model, "optimizer": self.optimizer.state_dict()}
+        return {"model": model, "optimizer": fastnets.adam_state_dict(self.optimizer)}
 
     def load_state_dict(self, state: dict, source: str = "the state dict") -> None:
         """Restore `state_dict()`; ValueError naming `source` if it does not fit this model."""
@@ -143,8 +169,9 @@ class Curiosity:
             raise ValueError(f"{source} holds no forward model of layer sizes "
                              f"{self.model.sizes}: expected a 'model' state_dict as written by "
                              f"Curiosity.state_dict().")
+        fastnets.load_adam_state_dict(self.optimizer, state.get("optimizer"),
+                                      f"{source} ['optimizer']")
         self.model.load_state_dict(model)
-        self.optimizer.load_state_dict(state.get("optimizer"), f"{source} ['optimizer']")
 
     def save(self, path) -> None:
         """Write `state_dict()` to `path` with torch.save."""

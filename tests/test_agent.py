@@ -1,19 +1,28 @@
-"""Double DQN: targets (Eq. 6, 7), the replay memory, the hand-written backward pass, Adam,
-target syncing, checkpoints and seeding."""
+"""Double DQN: targets (Eq. 6, 7), the replay memory, the update of both backends, target
+syncing, checkpoints and seeding. (The fast backend's own pieces and the agreement of the two
+backends: test_fastnets.py.)"""
 
 import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
+from torch.nn.utils import parameters_to_vector
 
 from explore_kit.agent import (
-    Adam, Batch, DDQNAgent, QNetwork, ReplayBuffer, double_dqn_target, dqn_target, load_policy,
+    MLP, Batch, DDQNAgent, QNetwork, ReplayBuffer, double_dqn_target, dqn_target, load_policy,
     q_network_sizes, td_loss,
 )
 from explore_kit.config import AgentConfig
+from explore_kit.fastnets import FlatMLP
 
 
 GAMMA = 0.99
+BACKENDS = ["torch", "fast"]
+
+
+def weights(net) -> torch.Tensor:
+    """All weights of a net in one vector (a copy), layer by layer, weight before bias."""
+    return parameters_to_vector(net.parameters()).detach().clone()
 
 
 def random_batch(rng, batch_size=16, obs_dim=200, n_actions=3) -> Batch:
@@ -26,10 +35,11 @@ def random_batch(rng, batch_size=16, obs_dim=200, n_actions=3) -> Batch:
                  torch.from_numpy(done))
 
 
-def linear_net(weight, bias) -> QNetwork:
+def linear_net(weight, bias, backend="torch") -> QNetwork:
     """A QNetwork without hidden layers, Q(s) = W s + b, with the given weights."""
     weight = torch.tensor(weight, dtype=torch.float32)
-    net = QNetwork(weight.shape[1], weight.shape[0], hidden_sizes=(), generator=torch.Generator())
+    net = QNetwork(weight.shape[1], weight.shape[0], hidden_sizes=(), generator=torch.Generator(),
+                   backend=backend)
     with torch.no_grad():
         net.layers[0].weight.copy_(weight)
         net.layers[0].bias.copy_(torch.tensor(bias, dtype=torch.float32))
@@ -39,10 +49,11 @@ def linear_net(weight, bias) -> QNetwork:
 # --- targets -----------------------------------------------------------------------------------
 
 
-def test_double_dqn_target_matches_eq7_by_hand_and_differs_from_eq6():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_double_dqn_target_matches_eq7_by_hand_and_differs_from_eq6(backend):
     # Q_online(s') = s' and Q_target(s') = (3 s'_0, 0.5 s'_1): they disagree on the best action.
-    online = linear_net([[1.0, 0.0], [0.0, 1.0]], [0.0, 0.0])
-    target = linear_net([[3.0, 0.0], [0.0, 0.5]], [0.0, 0.0])
+    online = linear_net([[1.0, 0.0], [0.0, 1.0]], [0.0, 0.0], backend)
+    target = linear_net([[3.0, 0.0], [0.0, 0.5]], [0.0, 0.0], backend)
     next_obs = torch.tensor([[1.0, 2.0], [1.0, 2.0], [4.0, 1.0]])
     reward = torch.tensor([0.5, -100.0, 0.0])
     done = torch.tensor([0.0, 1.0, 0.0])
@@ -57,13 +68,16 @@ def test_double_dqn_target_matches_eq7_by_hand_and_differs_from_eq6():
     torch.testing.assert_close(y_double, expected_double)
     torch.testing.assert_close(y_dqn, expected_dqn)
     assert y_double[0] < y_dqn[0]  # Eq. 6 overestimates where the nets disagree
+    assert not y_double.requires_grad and not y_dqn.requires_grad  # targets are held fixed
 
 
-def test_agent_td_target_is_eq7_with_its_own_nets():
-    agent = DDQNAgent(AgentConfig(), seed=3)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_agent_td_target_is_eq7_with_its_own_nets(backend):
+    agent = DDQNAgent(AgentConfig(backend=backend), seed=3)
+    noise = torch.Generator().manual_seed(1)
     with torch.no_grad():  # make the target net differ from the online net
-        agent.target.flat_params.add_(0.3 * torch.randn(agent.target.flat_params.shape,
-                                                        generator=torch.Generator().manual_seed(1)))
+        for p in agent.target.parameters():
+            p.add_(0.3 * torch.randn(p.shape, generator=noise))
     batch = random_batch(np.random.default_rng(0), batch_size=64)
     y = agent.td_target(batch.reward, batch.next_obs, batch.done)
     with torch.no_grad():
@@ -79,8 +93,9 @@ def test_agent_td_target_is_eq7_with_its_own_nets():
     assert torch.equal(y_dqn[~disagree], y[~disagree])
 
 
-def test_done_transitions_do_not_bootstrap():
-    agent = DDQNAgent(AgentConfig(), seed=0)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_done_transitions_do_not_bootstrap(backend):
+    agent = DDQNAgent(AgentConfig(backend=backend), seed=0)
     next_obs = torch.rand(4, 200, generator=torch.Generator().manual_seed(0))
     reward = torch.tensor([-100.0, -100.0, 0.0, 0.0])
     done = torch.tensor([1.0, 1.0, 0.0, 0.0])
@@ -89,66 +104,54 @@ def test_done_transitions_do_not_bootstrap():
     assert not torch.equal(y[2:], reward[2:])
 
 
-# --- loss, backward pass, Adam -------------------------------------------------------------------
+# --- loss, networks, the update -------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("loss", ["huber", "mse"])
-def test_td_loss_gradient_matches_autograd(loss):
-    q = torch.tensor([0.2, -3.0, 5.0, 0.9], requires_grad=True)
+def test_td_loss_by_hand():
+    q = torch.tensor([0.5, -3.0, 5.0, 0.0])
     target = torch.tensor([0.0, 0.0, 1.0, 0.0])
-    value, grad = td_loss(q.detach(), target, loss)
-    reference = F.huber_loss(q, target) if loss == "huber" else F.mse_loss(q, target)
-    reference.backward()
-    torch.testing.assert_close(value, reference.detach())
-    torch.testing.assert_close(grad, q.grad)
-    if loss == "huber":  # error clipping: large errors give a gradient of +-1 / B
-        assert grad[1] == pytest.approx(-0.25) and grad[2] == pytest.approx(0.25)
+    # Huber: 0.5 d^2 for |d| <= 1, |d| - 0.5 beyond: (0.125 + 2.5 + 3.5 + 0) / 4.
+    assert float(td_loss(q, target, "huber")) == pytest.approx((0.125 + 2.5 + 3.5) / 4)
+    assert float(td_loss(q, target, "mse")) == pytest.approx((0.25 + 9 + 16) / 4)
+    assert float(td_loss(q, target)) == float(td_loss(q, target, "huber"))  # the default
 
 
-def test_unknown_loss_is_refused():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_unknown_loss_or_backend_is_refused(backend):
     with pytest.raises(ValueError, match="huber"):
-        DDQNAgent(AgentConfig(loss="l1"))
+        DDQNAgent(AgentConfig(loss="l1", backend=backend))
+    with pytest.raises(ValueError, match="huber"):
+        td_loss(torch.zeros(2), torch.zeros(2), "l1")
+    with pytest.raises(ValueError, match="'torch'.*'fast'"):
+        DDQNAgent(AgentConfig(backend="numpy"))
 
 
-def test_hand_written_backward_matches_autograd():
-    net = QNetwork(generator=torch.Generator().manual_seed(0))
-    x = torch.rand(32, 200, generator=torch.Generator().manual_seed(1))
-    grad_output = torch.randn(32, 3, generator=torch.Generator().manual_seed(2))
-    net.backward(net.activations(x), grad_output)
-    (net(x) * grad_output).sum().backward()  # dL/dy = grad_output
-    for layer, weight_grad, bias_grad in zip(net.layers, net.weight_grads, net.bias_grads):
-        torch.testing.assert_close(weight_grad, layer.weight.grad, rtol=1e-5, atol=1e-6)
-        torch.testing.assert_close(bias_grad, layer.bias.grad, rtol=1e-5, atol=1e-6)
-    assert net.flat_grads.abs().sum() > 0
+def test_the_torch_backend_is_nn_sequential_and_the_fast_one_a_flat_mlp():
+    torch_agent = DDQNAgent(AgentConfig(backend="torch"), seed=0)
+    fast_agent = DDQNAgent(AgentConfig(backend="fast"), seed=0)
+    assert isinstance(torch_agent.online.layers, torch.nn.Sequential)
+    assert isinstance(torch_agent.online.layers, MLP)
+    assert isinstance(torch_agent.optimizer, torch.optim.Adam)
+    assert isinstance(fast_agent.online.layers, FlatMLP)
+    assert AgentConfig().backend == "fast"  # the default: the reference run's numbers
+    assert DDQNAgent(AgentConfig(), seed=0).backend == "fast"
+    relus = [m for m in torch_agent.online.layers if isinstance(m, torch.nn.ReLU)]
+    assert len(relus) == 2  # after each hidden layer, none after the output
 
 
-def test_predict_gives_the_numbers_of_forward_without_a_graph():
-    net = QNetwork(generator=torch.Generator().manual_seed(0))
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_predict_gives_the_numbers_of_forward_without_a_graph(backend):
+    net = QNetwork(generator=torch.Generator().manual_seed(0), backend=backend)
     for x in (torch.rand(200), torch.rand(8, 200)):
         assert torch.equal(net.predict(x), net(x).detach())
         assert not net.predict(x).requires_grad and net(x).requires_grad
 
 
-def test_adam_matches_torch_optim_adam():
-    gen = torch.Generator().manual_seed(0)
-    params = torch.randn(50, generator=gen)
-    grads = torch.zeros(50)
-    reference = torch.nn.Parameter(params.clone())
-    ours = Adam(params, grads, lr=0.002)
-    theirs = torch.optim.Adam([reference], lr=0.002, foreach=False)
-    for _ in range(5):
-        grads.copy_(torch.randn(50, generator=gen))
-        reference.grad = grads.clone()
-        ours.step()
-        theirs.step()
-    torch.testing.assert_close(params, reference.detach(), rtol=0, atol=1e-7)
-    assert not torch.equal(params, reference.detach().new_zeros(50))
-
-
 @pytest.mark.parametrize("loss", ["huber", "mse"])
-def test_update_equals_autograd_with_torch_adam(loss):
-    """The hand-written backward pass and Adam give the textbook update, step for step."""
-    agent = DDQNAgent(AgentConfig(loss=loss), seed=0)
+def test_torch_update_is_one_adam_step_on_the_td_loss(loss):
+    """The torch backend's update is the textbook step: autograd and torch.optim.Adam on a copy
+    of the net give the same loss and weights."""
+    agent = DDQNAgent(AgentConfig(loss=loss, backend="torch"), seed=0)
     online = QNetwork(generator=torch.Generator())
     online.load_state_dict(agent.online.state_dict())
     optimizer = torch.optim.Adam(online.parameters(), lr=agent.config.learning_rate, foreach=False)
@@ -157,15 +160,19 @@ def test_update_equals_autograd_with_torch_adam(loss):
     for _ in range(10):
         batch = random_batch(rng, batch_size=64)
         ours = agent.update(batch)
-        target = double_dqn_target(online, agent.target, batch.reward, batch.next_obs,
-                                   batch.done, GAMMA)
+        with torch.no_grad():
+            q_next = online(batch.next_obs)
+            best = q_next.argmax(1, keepdim=True)
+            target = batch.reward + GAMMA * (1 - batch.done) * agent.target(batch.next_obs).gather(
+                1, best).squeeze(1)
         q = online(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
         reference = loss_fn(q, target)
         optimizer.zero_grad()
         reference.backward()
         optimizer.step()
         assert ours == pytest.approx(reference.item(), rel=1e-5)
-    torch.testing.assert_close(agent.online.flat_params, online.flat_params, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(weights(agent.online), weights(online), rtol=1e-5, atol=1e-6)
+    assert not torch.equal(weights(agent.online), weights(agent.target))
 
 
 # --- replay memory -------------------------------------------------------------------------------
@@ -218,8 +225,9 @@ def test_sampling_an_empty_buffer_is_refused():
 # --- acting ------------------------------------------------------------------------------------
 
 
-def test_act_is_greedy_at_epsilon_zero_and_random_at_one():
-    agent = DDQNAgent(AgentConfig(), seed=0)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_act_is_greedy_at_epsilon_zero_and_random_at_one(backend):
+    agent = DDQNAgent(AgentConfig(backend=backend), seed=0)
     rng = np.random.default_rng(0)
     scans = rng.random((20, 200), dtype=np.float32)
     for scan in scans:
@@ -235,8 +243,9 @@ def test_act_is_greedy_at_epsilon_zero_and_random_at_one():
 # --- updates and the target net ------------------------------------------------------------------
 
 
-def test_update_lowers_the_td_loss_on_a_fixed_batch():
-    agent = DDQNAgent(AgentConfig(), seed=0)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_update_lowers_the_td_loss_on_a_fixed_batch(backend):
+    agent = DDQNAgent(AgentConfig(backend=backend), seed=0)
     rng = np.random.default_rng(0)
     batch = random_batch(rng, batch_size=64)._replace(  # terminal rows: fixed targets in [-1, 1]
         reward=torch.from_numpy(rng.uniform(-1, 1, 64).astype(np.float32)), done=torch.ones(64))
@@ -244,29 +253,32 @@ def test_update_lowers_the_td_loss_on_a_fixed_batch():
     assert losses[-1] < 0.2 * losses[0]
 
 
-def test_target_net_stays_fixed_between_syncs_and_copies_on_sync():
-    agent = DDQNAgent(AgentConfig(), seed=0)
-    assert torch.equal(agent.target.flat_params, agent.online.flat_params)  # starts synced
-    target_before = agent.target.flat_params.clone()
-    online_before = agent.online.flat_params.clone()
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_target_net_stays_fixed_between_syncs_and_copies_on_sync(backend):
+    agent = DDQNAgent(AgentConfig(backend=backend), seed=0)
+    assert torch.equal(weights(agent.target), weights(agent.online))  # starts synced
+    target_before, online_before = weights(agent.target), weights(agent.online)
     rng = np.random.default_rng(0)
     for _ in range(5):
         agent.update(random_batch(rng, batch_size=64))
-    assert torch.equal(agent.target.flat_params, target_before)
-    assert not torch.equal(agent.online.flat_params, online_before)
+    assert torch.equal(weights(agent.target), target_before)
+    assert not torch.equal(weights(agent.online), online_before)
     agent.sync_target()
-    for online_layer, target_layer in zip(agent.online.layers, agent.target.layers):
-        assert torch.equal(online_layer.weight, target_layer.weight)
-        assert torch.equal(online_layer.bias, target_layer.bias)
+    assert torch.equal(weights(agent.target), weights(agent.online))
+    scans = torch.rand(4, 200, generator=torch.Generator().manual_seed(0))
+    assert torch.equal(agent.target.predict(scans), agent.online.predict(scans))
+    agent.update(random_batch(rng, batch_size=64))  # a copy, not the same tensors
+    assert not torch.equal(weights(agent.target), weights(agent.online))
 
 
-def test_same_seed_same_weights_and_losses_other_seed_other_weights():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_same_seed_same_weights_and_losses_other_seed_other_weights(backend):
     def run(seed):
-        agent = DDQNAgent(AgentConfig(), seed=seed)
-        weights = {k: v.clone() for k, v in agent.online.state_dict().items()}
+        agent = DDQNAgent(AgentConfig(backend=backend), seed=seed)
+        initial = {k: v.clone() for k, v in agent.online.state_dict().items()}
         rng = np.random.default_rng(0)
         losses = [agent.update(random_batch(rng, batch_size=64)) for _ in range(4)]
-        return weights, losses, agent.online.flat_params.clone()
+        return initial, losses, weights(agent.online)
 
     weights_a, losses_a, final_a = run(5)
     weights_b, losses_b, final_b = run(5)
@@ -278,37 +290,64 @@ def test_same_seed_same_weights_and_losses_other_seed_other_weights():
     assert losses_a != losses_c
 
 
-def test_seeding_leaves_the_global_torch_rng_alone():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_seeding_leaves_the_global_torch_rng_alone(backend):
     torch.manual_seed(123)
     expected = torch.rand(3)
     torch.manual_seed(123)
-    DDQNAgent(AgentConfig(), seed=0)
+    DDQNAgent(AgentConfig(backend=backend), seed=0)
     assert torch.equal(torch.rand(3), expected)
 
 
 # --- checkpoints ---------------------------------------------------------------------------------
 
 
-def test_save_then_load_policy_and_agent_roundtrip(tmp_path):
-    agent = DDQNAgent(AgentConfig(), seed=0)
+@pytest.mark.parametrize("saved_with", BACKENDS)
+@pytest.mark.parametrize("loaded_with", BACKENDS)
+def test_save_then_load_policy_and_agent_roundtrip(tmp_path, saved_with, loaded_with):
+    """A file of either backend loads into either: the policy, and an agent that goes on as
+    the original would (weights, target, Adam moments)."""
+    agent = DDQNAgent(AgentConfig(backend=saved_with), seed=0)
     rng = np.random.default_rng(0)
     for _ in range(3):
         agent.update(random_batch(rng, batch_size=64))
     path = tmp_path / "policy.pt"
     agent.save(path)
 
-    policy = load_policy(path)
+    policy = load_policy(path, backend=loaded_with)
     assert isinstance(policy, QNetwork) and policy.sizes == (200, 64, 64, 3)
+    assert policy.backend == loaded_with and not policy.training
     scans = torch.rand(10, 200, generator=torch.Generator().manual_seed(0))
     with torch.no_grad():
         assert torch.equal(policy(scans), agent.online(scans))
 
-    # A restored agent continues exactly as the original (weights, target, Adam moments).
-    restored = DDQNAgent(AgentConfig(), seed=99)
+    restored = DDQNAgent(AgentConfig(backend=loaded_with), seed=99)
     restored.load(path)
+    assert torch.equal(weights(restored.target), weights(agent.target))
     batch = random_batch(rng, batch_size=64)
-    assert restored.update(batch) == agent.update(batch)
-    assert torch.equal(restored.online.flat_params, agent.online.flat_params)
+    if saved_with == loaded_with:  # the same code: the same bits
+        assert restored.update(batch) == agent.update(batch)
+        assert torch.equal(weights(restored.online), weights(agent.online))
+    else:  # the same numbers (test_fastnets.py explains the tolerance)
+        assert restored.update(batch) == pytest.approx(agent.update(batch), rel=1e-5)
+        torch.testing.assert_close(weights(restored.online), weights(agent.online),
+                                   rtol=1e-5, atol=1e-6)
+    assert restored.state_dict()["optimizer"]["steps"] == 4
+
+
+def test_the_reference_runs_checkpoints_load_with_both_backends():
+    from explore_kit.reference import has_reference, policy_path
+
+    if not has_reference():
+        pytest.skip("results/ holds no reference run")
+    path = policy_path("curiosity")
+    scans = torch.rand(10, 200, generator=torch.Generator().manual_seed(0))
+    fast, slow = load_policy(path, backend="fast"), load_policy(path, backend="torch")
+    assert torch.equal(fast.predict(scans), slow.predict(scans))
+    agent = DDQNAgent(AgentConfig(backend="torch"), seed=0)
+    agent.load(path)  # written by the flat-tensor code, Adam state included
+    assert torch.equal(agent.online.predict(scans), fast.predict(scans))
+    assert agent.state_dict()["optimizer"]["steps"] > 0
 
 
 def test_missing_checkpoint_raises_file_not_found_naming_it(tmp_path):

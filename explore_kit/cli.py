@@ -60,9 +60,29 @@ def _recorder(path, blueprint="default", **properties):
                     blueprint=blueprint)
 
 
+def _resume_command(argv: list[str]) -> str:
+    """The command line that resumes this call: the same arguments, --resume for --overwrite."""
+    import shlex
+
+    words = [word for word in argv if word != "--overwrite"]
+    return shlex.join(["explore-kit", *words, *([] if "--resume" in words else ["--resume"])])
+
+
+def _continued_recording(path):
+    """A new recording beside `path` for a resumed run (name-2.rrd, name-3.rrd, ...), so the
+    episodes already in `path` stay; printed so the user can open both."""
+    number = 2
+    while (new := path.with_name(f"{path.stem}-{number}{path.suffix}")).exists():
+        number += 1
+    print(f"Resuming: the earlier episodes stay in {path}; the rest is recorded in {new} "
+          f"(open both with: rerun {path} {new}).")
+    return new
+
+
 def _cmd_train(args) -> int:
     import torch
 
+    from .run_folder import RunFolder
     from .train import train
 
     torch.set_num_threads(1)
@@ -70,12 +90,15 @@ def _cmd_train(args) -> int:
     if args.scale is not None:
         config = replace(config, curiosity=replace(config.curiosity, scale=args.scale))
     rrd = _check_recording_path(args.rrd)
+    if rrd is not None and args.resume and rrd.exists():
+        rrd = _continued_recording(rrd)
+    folder = RunFolder(args.out, overwrite=args.overwrite, resume=args.resume,
+                       resume_command=_resume_command(args.argv))
     recorder = _recorder(rrd, map=args.map, reward=args.reward, seed=args.seed,
                          config=config.to_dict()) if rrd else None
     try:
-        rows = train(config, map=args.map, reward=args.reward, seed=args.seed, out_dir=args.out,
-                     recorder=recorder, record_every=args.record_every, overwrite=args.overwrite,
-                     resume=args.resume)
+        rows = train(config, map=args.map, reward=args.reward, seed=args.seed, out_dir=folder,
+                     recorder=recorder, record_every=args.record_every)
     except KeyboardInterrupt:
         return 130
     finally:
@@ -128,7 +151,8 @@ def _cmd_reproduce(args) -> int:
     factory = None if args.no_rrd else side_by_side_recorder
     summary = reproduce(args.out, seeds=args.seeds, config=config, jobs=args.jobs,
                         overwrite=args.overwrite, resume=args.resume, recorder_factory=factory,
-                        maps=args.maps, baselines=args.baselines)
+                        maps=args.maps, baselines=args.baselines,
+                        resume_command=_resume_command(args.argv))
     print()
     print(summary_table(summary))
     wall = summary["wall_s"]
@@ -348,11 +372,15 @@ def _os_error_message(err: OSError, args) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .run_folder import FolderInUseError
+
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
+    args.argv = argv
     try:
         return args.func(args)
-    except (FileNotFoundError, ValueError) as err:
+    except (FileNotFoundError, ValueError, FolderInUseError) as err:
         print(f"explore-kit {args.command}: {err}", file=sys.stderr)
         return 2
     except OSError as err:  # a read-only --out, a full disk, a folder where a file should be

@@ -187,15 +187,17 @@ def fig7(test_rows_by_reward: dict):
 
 def load_reproduction(out_dir) -> tuple[dict, dict]:
     """(training logs, test logs) by reward, each a list over seeds, from a reproduce folder."""
-    from .train import read_log
+    from .logs import read_log
+    from .reproduce import selection_results_file
+    from .run_folder import LOG_FILE, run_name, run_seed
 
     out = Path(out_dir)
     train_runs, test_runs = {}, {}
     for reward in ("curiosity", "extrinsic"):
-        folders = sorted(out.glob(f"{reward}_seed*"), key=lambda p: int(p.name.rsplit("seed", 1)[1]))
-        train_runs[reward] = [read_log(f / "log.csv") for f in folders if (f / "log.csv").exists()]
+        folders = sorted(out.glob(run_name(reward, "*")), key=run_seed)
+        train_runs[reward] = [read_log(f / LOG_FILE) for f in folders if (f / LOG_FILE).exists()]
         # Fig. 7 follows the paper: the longest training episode's weights on Map-2.
-        tests = [f / "tests" / "best_paper_map2.csv" for f in folders]
+        tests = [selection_results_file(f, "paper", "map2") for f in folders]
         test_runs[reward] = [read_log(t) for t in tests if t.exists()]
     return train_runs, test_runs
 

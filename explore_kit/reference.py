@@ -41,14 +41,18 @@ def has_reference() -> bool:
 def run_folder(reward: str, seed: int = 0) -> Path:
     """RESULTS_DIR/<reward>_seed<seed>: log.csv, validation.csv, best.pt, best_paper.pt, last.pt
     and tests/ of one reference run."""
-    return RESULTS_DIR / f"{reward}_seed{seed}"
+    from .run_folder import run_name
+
+    return RESULTS_DIR / run_name(reward, seed)
 
 
 def policy_path(reward: str = "curiosity", seed: int = 0) -> Path:
     """The validation-selected policy of a reference run (`best.pt`): the greedy policy that
     explored the most area on Map-1's validation starts. The paper's pick, the weights of the
     longest training episode, is `best_paper.pt` in the same folder."""
-    path = run_folder(reward, seed) / "best.pt"
+    from .run_folder import BEST_FILE
+
+    path = run_folder(reward, seed) / BEST_FILE
     if not path.is_file():
         raise FileNotFoundError(
             f"No reference policy at '{path}': run 'make reproduce' or train one with "

@@ -27,8 +27,10 @@ import numpy as np
 
 from .config import TrainConfig, paper
 from .evaluation import load_start_set, map_slug, run_on_starts, save_results
-from .train import (BEST_FILE, BEST_PAPER_FILE, REWARDS, evaluate, random_policy_baseline,
-                    read_log, train)
+from .logs import read_log
+from .run_folder import (BEST_FILE, BEST_PAPER_FILE, CONFIG_FILE, LOG_FILE, FolderLock, RunFolder,
+                         run_name)
+from .train import REWARDS, evaluate, random_policy_baseline, train
 
 TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")
 """Maps every policy is tested on; all test-only, nothing is tuned on them."""
@@ -48,7 +50,7 @@ PAPER_NUMBERS = {
 
 def run_dir(out_dir, reward: str, seed: int) -> Path:
     """Folder of one training run inside a reproduction."""
-    return Path(out_dir) / f"{reward}_seed{seed}"
+    return Path(out_dir) / run_name(reward, seed)
 
 
 def results_file(policy_file, map_name) -> Path:
@@ -102,23 +104,19 @@ def evaluate_baseline(out_dir, name: str, map_name, config: TrainConfig) -> Path
 
 
 def _train_one(args) -> str:
-    """One training run and its tests in its own process (picklable for a Pool); a finished
+    """One training run and its tests in its own process (picklable for a Pool); a complete
     run of the same config is kept, an unfinished one is resumed when asked."""
-    config, reward, seed, out, position, progress, overwrite, resume, maps, commit = args
+    config, reward, seed, out, position, progress, overwrite, resume, maps, commit, command = args
     out = Path(out)
-    if not overwrite and (out / "log.csv").exists():
-        check_same_run(out, config, reward, seed)
-        if _finished(out, config):
-            evaluate_run(out, config, maps)
-            return str(out)
-        if not resume:
-            raise ValueError(f"Run folder '{out}' holds an unfinished run: pass --resume to "
-                             f"finish it or --overwrite to start again.")
-    resume = resume and (out / "checkpoint.pt").exists()
+    folder = RunFolder(out, overwrite=overwrite, resume=resume and (out / CONFIG_FILE).exists(),
+                       resume_command=command)
+    if not overwrite and folder.is_complete():
+        folder.check_same_run(run_context(config, reward, seed))
+        evaluate_run(out, config, maps)
+        return str(out)
     start = time.perf_counter()
-    train(config, map="map1", reward=reward, seed=seed, out_dir=out, progress=progress,
-          position=position, overwrite=overwrite, resume=resume,
-          resume_command=f"explore-kit reproduce --out {out.parent} --resume")
+    train(config, map="map1", reward=reward, seed=seed, out_dir=folder,
+          progress=position if progress else False)
     train_s = time.perf_counter() - start
     evaluate_run(out, config, maps)
     (out / MADE_BY_FILE).write_text(json.dumps(
@@ -127,24 +125,15 @@ def _train_one(args) -> str:
     return str(out)
 
 
+def run_context(config: TrainConfig, reward: str, seed: int, map_name="map1") -> dict:
+    """What a reproduction's run is, as `RunFolder.open` checks it."""
+    return {"map": map_name, "reward": reward, "seed": seed, "config": config.to_dict()}
+
+
 def _run_task(task) -> str:
     """A pool task: ("train", args) or ("baseline", (out, name, map, config))."""
     kind, args = task
     return _train_one(args) if kind == "train" else str(evaluate_baseline(*args))
-
-
-def check_same_run(out: Path, config: TrainConfig, reward: str, seed: int) -> None:
-    """Refuse to reuse a run folder that was trained with another reward, seed or config."""
-    saved = json.loads((out / "config.json").read_text()) if (out / "config.json").exists() else {}
-    expected = json.loads(json.dumps(config.to_dict()))  # tuples become lists, as in the file
-    if (saved.get("reward"), saved.get("seed"), saved.get("config")) != (reward, seed, expected):
-        raise ValueError(f"Run folder '{out}' was trained with another reward, seed or config: "
-                         f"pass --overwrite to train it again.")
-
-
-def _finished(out, config: TrainConfig) -> bool:
-    log = Path(out) / "log.csv"
-    return log.exists() and len(read_log(log)) >= config.episodes
 
 
 def default_jobs() -> int:
@@ -159,13 +148,14 @@ DEFAULT_SEEDS = tuple(range(10))
 def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig | None = None,
               jobs: int | None = None, progress: bool = True, overwrite: bool = False,
               resume: bool = False, recorder_factory=None, maps=TEST_MAPS,
-              baselines=BASELINE_NAMES) -> dict:
+              baselines=BASELINE_NAMES, resume_command: str | None = None) -> dict:
     """Train both rewards for every seed on Map-1, test the selected policies and the
     baselines on every map in `maps` from its fixed start set.
 
     Returns the summary (also written to out_dir/summary.json and summary.md).
     `recorder_factory(path) -> Recorder`, if given, records the Map-2 test of the first
-    seed's two policies side by side in out_dir/test_map2.rrd.
+    seed's two policies side by side in out_dir/test_map2.rrd. The folder is locked while
+    this runs (`run_folder.FolderLock`); resume_command is printed when a run is cut.
     """
     config = config if config is not None else paper()
     out = Path(out_dir)
@@ -173,12 +163,24 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
         raise ValueError(f"Output folder '{out}' already holds a reproduction: pass --overwrite "
                          f"to replace it or --resume to finish it.")
     out.mkdir(parents=True, exist_ok=True)
+    lock = FolderLock(out)
+    lock.acquire("explore-kit reproduce")
+    try:
+        return _reproduce(out, seeds, config, jobs, progress, overwrite, resume,
+                          recorder_factory, maps, baselines,
+                          resume_command or f"reproduce(out_dir={str(out)!r}, resume=True)")
+    finally:
+        lock.release()
+
+
+def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, recorder_factory,
+               maps, baselines, resume_command) -> dict:
     start = time.perf_counter()
     commit = git_commit()  # the code that trains, read before anything runs
     jobs = jobs or default_jobs()
     # With parallel jobs each run gets its own progress-bar line.
     tasks = [("train", (config, reward, seed, run_dir(out, reward, seed), i if jobs > 1 else 0,
-                         progress, overwrite, resume, tuple(maps), commit))
+                         progress, overwrite, resume, tuple(maps), commit, resume_command))
              for i, (seed, reward) in enumerate((s, r) for s in seeds for r in REWARDS)]
     tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
     if jobs == 1:
@@ -306,7 +308,7 @@ def summarize(out: Path, seeds, config: TrainConfig) -> dict:
     """Per reward, mean and spread over seeds of the numbers the paper reports, plus ours."""
     summary = {"seeds": list(seeds), "episodes": config.episodes, "eval_episodes": config.eval_episodes}
     for reward in REWARDS:
-        train_rows = [read_log(run_dir(out, reward, s) / "log.csv") for s in seeds]
+        train_rows = [read_log(run_dir(out, reward, s) / LOG_FILE) for s in seeds]
         # The paper's protocol: the longest training episode's weights, on Map-2's fixed starts.
         test_rows = [read_log(selection_results_file(run_dir(out, reward, s), "paper", "map2")) for s in seeds]
         last = min(100, config.episodes)

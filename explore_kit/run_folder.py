@@ -26,6 +26,7 @@ the middle leaves slots that the next load rewrites from the same checkpoint.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -52,9 +53,15 @@ RUN_FILES = (LOG_FILE, VALIDATION_FILE, CONFIG_FILE, BEST_FILE, BEST_PAPER_FILE,
              CHECKPOINT_FILE, REPLAY_FILE)
 
 
-def run_name(reward: str, seed: int) -> str:
-    """The folder name of one training run inside a reproduction: 'curiosity_seed3'."""
+def run_name(reward: str, seed) -> str:
+    """The folder name of one training run inside a reproduction: 'curiosity_seed3'
+    (seed "*": the glob pattern of all of a reward's runs)."""
     return f"{reward}_seed{seed}"
+
+
+def run_seed(folder) -> int:
+    """The seed in a run folder's name: 'curiosity_seed3' -> 3."""
+    return int(Path(folder).name.rsplit("_seed", 1)[1])
 
 
 # --- atomic files -------------------------------------------------------------------------------
@@ -76,8 +83,12 @@ def atomic_write(path, write) -> None:
         os.replace(temporary, path)
     except (OSError, RuntimeError) as error:  # torch.save reports a full disk as RuntimeError
         temporary.unlink(missing_ok=True)
-        reason = getattr(error, "strerror", None) or "is the disk full?"
-        raise OSError(f"Could not write '{path}' ({reason}); the previous file is kept.") from error
+        reason = getattr(error, "strerror", None) or "Could not write (is the disk full?)"
+        raise OSError(getattr(error, "errno", None) or errno.EIO,
+                      f"{reason}; the previous file is kept", str(path)) from error
+    except BaseException:  # Ctrl-C while writing: the previous file is kept
+        temporary.unlink(missing_ok=True)
+        raise
     _fsync_folder(path.parent)
 
 
@@ -103,6 +114,10 @@ def save_torch(path, state) -> None:
 # --- the lock ----------------------------------------------------------------------------------
 
 
+class FolderInUseError(RuntimeError):
+    """Another process holds the folder's lock."""
+
+
 class FolderLock:
     """An exclusive lock on a folder, held by one process: `folder/.lock` with the holder's pid.
 
@@ -116,14 +131,14 @@ class FolderLock:
         self.handle = None
 
     def acquire(self, what: str = "") -> None:
-        """Take the lock, or RuntimeError naming the folder and the pid that holds it."""
+        """Take the lock, or FolderInUseError naming the folder and the pid that holds it."""
         while True:
             handle = open(self.path, "a+", encoding="utf-8")
             if not _try_lock(handle, self.path):
                 handle.seek(0)
                 holder = handle.read().strip() or "another process"
                 handle.close()
-                raise RuntimeError(f"Run folder '{self.path.parent}' is in use by {holder}: "
+                raise FolderInUseError(f"Run folder '{self.path.parent}' is in use by {holder}: "
                                    f"wait for it to end or stop it, then try again.")
             try:  # the holder we waited for may have removed the file: lock the one in place
                 same = os.fstat(handle.fileno()).st_ino == os.stat(self.path).st_ino
@@ -226,12 +241,8 @@ class RunFolder:
         """
         if self.path.exists() and not self.path.is_dir():
             raise ValueError(f"Output path '{self.path}' is a file, not a folder.")
-        try:
-            self.path.mkdir(parents=True, exist_ok=True)
-            self.lock.acquire(" ".join(Path(sys.argv[0]).name.split() + sys.argv[1:]))
-        except PermissionError:
-            raise PermissionError(f"Cannot write to the run folder '{self.path}' (permission "
-                                  f"denied): choose another --out.") from None
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.lock.acquire(" ".join([Path(sys.argv[0]).name, *sys.argv[1:]]))
         try:
             return self._prepare(context)
         except BaseException:
@@ -254,16 +265,26 @@ class RunFolder:
             if self.is_complete():
                 raise ValueError(f"The run in '{self.path}' is complete: nothing to resume.")
         elif saved is not None or self.file(LOG_FILE).exists():
-            state = "a complete run" if self.is_complete() else "an unfinished run"
-            raise ValueError(f"Output folder '{self.path}' already holds {state}: pass "
-                             f"--overwrite to replace it or --resume to continue it.")
+            if self.is_complete():
+                raise ValueError(f"Output folder '{self.path}' already holds a complete run: "
+                                 f"pass --overwrite to replace it.")
+            raise ValueError(f"Output folder '{self.path}' already holds an unfinished run: "
+                             f"pass --resume to continue it or --overwrite to start again.")
         checkpoint = self._load_checkpoint() if self.resume else None
         self._write_config()
         return checkpoint
 
+    def check_same_run(self, context: dict) -> None:
+        """ValueError naming what differs if the folder's run is not `context`'s."""
+        saved = self._saved_context()
+        differs = first_difference(saved or {}, json.loads(json.dumps(context)))
+        if differs:
+            raise ValueError(f"Run folder '{self.path}' holds another run (its {differs}): "
+                             f"pass --overwrite to train it again.")
+
     def _saved_context(self) -> dict | None:
         path = self.file(CONFIG_FILE)
-        if not path.exists():
+        if not path.is_file():  # missing, or not a regular file (never read a device)
             return None
         try:
             saved = json.loads(path.read_text())

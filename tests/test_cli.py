@@ -59,7 +59,7 @@ def test_existing_run_and_bad_recording_path_are_refused_before_training(tmp_pat
     assert code == 0
     log = (out_dir / "log.csv").read_text()
     code, out = run(["train", "--quick", "--episodes", "2", "--out", str(out_dir)], capsys)
-    assert code == 2 and "already holds a run" in out.err
+    assert code == 2 and "already holds a complete run" in out.err
     assert (out_dir / "log.csv").read_text() == log
     fresh = tmp_path / "fresh"
     code, out = run(["train", "--quick", "--episodes", "2", "--out", str(fresh),
@@ -120,13 +120,19 @@ def test_an_out_path_below_a_file_is_one_sentence(tmp_path, capsys):
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
-def test_a_full_disk_is_one_sentence_naming_the_out_folder(tmp_path, capsys):
+def test_a_full_disk_is_one_sentence_naming_the_file_and_keeps_the_old_one(tmp_path, capsys):
+    import os
+
     out_dir = tmp_path / "run"
     out_dir.mkdir()
-    (out_dir / "config.json").symlink_to("/dev/full")  # every write: ENOSPC, as on a full disk
+    # Files are written to a temporary name first: make that one /dev/full, where every write
+    # fails with ENOSPC, as on a full disk.
+    (out_dir / f".config.json.{os.getpid()}.tmp").symlink_to("/dev/full")
     code, out = run(["train", "--quick", "--episodes", "1", "--out", str(out_dir)], capsys)
     assert code == 2
-    assert one_sentence(out) == f"explore-kit train: No space left on device while writing --out '{out_dir}'."
+    assert one_sentence(out) == (f"explore-kit train: No space left on device; the previous file "
+                                 f"is kept: '{out_dir / 'config.json'}'.")
+    assert sorted(p.name for p in out_dir.iterdir()) == []  # nothing half-written is left
 
 
 def test_an_os_error_naming_its_file_is_reported_with_it(capsys, monkeypatch):

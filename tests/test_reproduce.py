@@ -48,5 +48,5 @@ def test_reproduce_reports_both_protocols_and_refuses_to_overwrite(tmp_path):
     with pytest.raises(ValueError, match="already holds a reproduction"):
         reproduce(out, seeds=(0, 1), config=tiny(), jobs=1, progress=False)
     # Resuming with another config must not silently reuse the finished runs.
-    with pytest.raises(ValueError, match="another reward, seed or config"):
+    with pytest.raises(ValueError, match=r"holds another run \(its config.episodes: 3 in the run, 4 now\)"):
         reproduce(out, seeds=(0, 1), config=tiny(episodes=4), jobs=1, progress=False, resume=True)

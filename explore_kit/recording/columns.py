@@ -38,17 +38,21 @@ def robot_columns(poses: np.ndarray):
 def scan_hits_robot_frame(scans: list, poses: list, ranges: list, lidar) -> tuple[np.ndarray, np.ndarray]:
     """All hits of a batch in the robot frame as one (N, 2) array [m], and the hits per row.
 
-    A row given as None is computed from its ranges: a beam hits when its range is below 1
-    (the maximum), at range * max_range_m along its beam angle. A row given as world-frame
-    hits (env.scan_points()) is moved into the robot frame with its pose.
+    A row given as None is computed from its ranges and `lidar` (cos and sin of the beam angles,
+    max range [m]): a beam hits when its range is below 1 (the maximum), at range * max_range_m
+    along its beam angle. A row given as world-frame hits (env.scan_points()) is moved into
+    the robot frame with its pose.
     """
     if all(scan is None for scan in scans):  # the usual case (set_lidar): one vectorised pass
-        beam_xy, max_range_m = lidar  # (n_beams, 2): cos and sin of each beam angle
-        rng = np.stack(ranges)
-        hit = rng < 1.0
-        rows, beams = np.nonzero(hit)
-        dist = rng[rows, beams] * np.float32(max_range_m)
-        return dist[:, None] * beam_xy[beams], hit.sum(axis=1)
+        cos_beam, sin_beam, max_range_m = lidar
+        dist = np.stack(ranges)
+        hit = dist < 1.0
+        dist *= np.float32(max_range_m)
+        flat = np.flatnonzero(hit)  # 1-D takes: ~5x faster than 2-D fancy indexing
+        xy = np.empty((len(flat), 2), dtype=np.float32)
+        xy[:, 0] = np.take(dist * cos_beam, flat)
+        xy[:, 1] = np.take(dist * sin_beam, flat)
+        return xy, hit.sum(axis=1)
     rows = []
     for scan, pose, rng in zip(scans, poses, ranges):
         if scan is None:

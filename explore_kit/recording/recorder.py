@@ -108,7 +108,7 @@ class Recorder:
         self._blueprint = blueprint
         self._roots: dict[str, _RootState] = {}
         self._extents: dict[str, MapExtent] = {}
-        self._lidar: tuple[np.ndarray, float] | None = None  # (cos, sin) per beam, range [m]
+        self._lidar: tuple | None = None  # cos and sin of each beam, max range [m]
         self._closed = False
 
         self._stream = rr.RecordingStream(application_id, recording_id=recording_id)
@@ -159,8 +159,8 @@ class Recorder:
         `set_lidar(env.world.beam_angles, env.config.max_range_m)`.
         """
         angles = np.asarray(beam_angles_rad, dtype=np.float64)
-        beam_xy = np.stack([np.cos(angles), np.sin(angles)], axis=1).astype(np.float32)
-        self._lidar = (beam_xy, float(max_range_m))
+        self._lidar = (np.cos(angles).astype(np.float32), np.sin(angles).astype(np.float32),
+                       float(max_range_m))
 
     def log_step(self, *, episode: int, step: int, pose, ranges, scan_xy, explored,
                  reward_extrinsic: float, reward_intrinsic: float, root: str = "") -> None:

@@ -380,11 +380,13 @@ def main(argv: list[str] | None = None) -> int:
     args.argv = argv
     try:
         return args.func(args)
-    except (FileNotFoundError, ValueError, FolderInUseError) as err:
+    except (ValueError, FolderInUseError) as err:
         print(f"explore-kit {args.command}: {err}", file=sys.stderr)
         return 2
     except OSError as err:  # a read-only --out, a full disk, a folder where a file should be
-        print(f"explore-kit {args.command}: {_os_error_message(err, args)}", file=sys.stderr)
+        # The kit's own errors (a missing map or policy) are sentences; the OS's get one.
+        message = str(err) if err.errno is None else _os_error_message(err, args)
+        print(f"explore-kit {args.command}: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"explore-kit {args.command}: interrupted.", file=sys.stderr)

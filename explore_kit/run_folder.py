@@ -27,6 +27,7 @@ the middle leaves slots that the next load rewrites from the same checkpoint.
 from __future__ import annotations
 
 import errno
+import io
 import json
 import os
 import shutil
@@ -67,48 +68,37 @@ def run_seed(folder) -> int:
 # --- atomic files -------------------------------------------------------------------------------
 
 
-def atomic_write(path, write) -> None:
-    """Call `write(file)` on a temporary file beside `path`, fsync it, then rename it to `path`.
+def atomic_write(path, data: bytes) -> None:
+    """Write `data` to a temporary file beside `path`, fsync it, then rename it to `path`.
 
-    A reader sees the old file or the new one, never half of one. If writing fails (a full
-    disk), the temporary file is removed, `path` is untouched, and OSError names `path`.
+    A reader sees the old file or the new one, never half of one, whenever the process dies
+    (kill -9, out of memory, Ctrl-C). The folder itself is not fsynced, so after a power cut
+    the rename may be undone to an earlier file (the OS's journal commits every few seconds).
+    If writing fails (a full disk), the temporary file is removed, `path` is untouched, and
+    OSError names `path`.
     """
     path = Path(path)
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         with open(temporary, "wb") as file:
-            write(file)
+            file.write(data)
             file.flush()
-            os.fsync(file.fileno())
+            os.fdatasync(file.fileno()) if hasattr(os, "fdatasync") else os.fsync(file.fileno())
         os.replace(temporary, path)
-    except (OSError, RuntimeError) as error:  # torch.save reports a full disk as RuntimeError
+    except OSError as error:
         temporary.unlink(missing_ok=True)
-        reason = getattr(error, "strerror", None) or "Could not write (is the disk full?)"
-        raise OSError(getattr(error, "errno", None) or errno.EIO,
-                      f"{reason}; the previous file is kept", str(path)) from error
+        raise OSError(error.errno or errno.EIO, f"{error.strerror or 'Could not write'}; the "
+                      f"previous file is kept", str(path)) from error
     except BaseException:  # Ctrl-C while writing: the previous file is kept
         temporary.unlink(missing_ok=True)
         raise
-    _fsync_folder(path.parent)
-
-
-def _fsync_folder(folder: Path) -> None:
-    """Make a rename in `folder` durable (POSIX only; a no-op where folders cannot be opened)."""
-    try:
-        handle = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(handle)
-    except OSError:
-        pass
-    finally:
-        os.close(handle)
 
 
 def save_torch(path, state) -> None:
     """torch.save(state) to `path`, atomically (`atomic_write`)."""
-    atomic_write(path, lambda file: torch.save(state, file))
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    atomic_write(path, buffer.getbuffer())
 
 
 # --- the lock ----------------------------------------------------------------------------------
@@ -306,7 +296,7 @@ class RunFolder:
 
     def _write_config(self) -> None:
         text = json.dumps({**self.context, "resume_command": self.resume_command}, indent=2)
-        atomic_write(self.file(CONFIG_FILE), lambda file: file.write(text.encode()))
+        atomic_write(self.file(CONFIG_FILE), text.encode())
 
     def is_complete(self) -> bool:
         """True if the run ended: last.pt is written and no checkpoint is left."""
@@ -413,18 +403,27 @@ def _replay_dtype(buffer) -> np.dtype:
 
 def _patch_replay_file(path: Path, buffer, replay: dict):
     """Write the checkpoint's transitions into their slots of replay.npy (created if missing),
-    flush it to disk, and return the file as a memory map."""
+    fsync it, and return the file as a read-only memory map."""
     dtype, shape = _replay_dtype(buffer), (buffer.capacity,)
     if path.exists():
-        ring = np.lib.format.open_memmap(path, mode="r+")
+        ring = np.load(path, mmap_mode="r")
         if ring.dtype != dtype or ring.shape != shape:
             raise ValueError(f"The replay memory '{path}' does not fit this run (another "
                              f"buffer size or scan length): pass --overwrite to start again.")
     else:
-        ring = np.lib.format.open_memmap(path, mode="w+", dtype=dtype, shape=shape)
+        np.lib.format.open_memmap(path, mode="w+", dtype=dtype, shape=shape).flush()
+        ring = np.load(path, mmap_mode="r")
     slots = replay["slots"].numpy()
     if len(slots):
+        records = np.empty(len(slots), dtype)
         for name in _REPLAY_FIELDS:
-            ring[name][slots] = replay[name].numpy()
-        ring.flush()
+            records[name] = replay[name].numpy()
+        # The slots are consecutive but for one wrap: at most two writes.
+        breaks = np.flatnonzero(np.diff(slots) != 1) + 1
+        with open(path, "r+b") as file:
+            for run_slots, run_records in zip(np.split(slots, breaks), np.split(records, breaks)):
+                file.seek(ring.offset + int(run_slots[0]) * dtype.itemsize)
+                file.write(run_records.tobytes())
+            file.flush()
+            os.fdatasync(file.fileno()) if hasattr(os, "fdatasync") else os.fsync(file.fileno())
     return ring

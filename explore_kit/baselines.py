@@ -30,7 +30,7 @@ import torch
 from .config import EnvConfig
 from .frontier import (UNKNOWN, ExplorationGrid, Footprint, frontier_cells, plan_to_frontier,
                        plan_to_point, plan_to_room, predict_poses)
-from .sim import FORWARD, LEFT, RIGHT, beam_angles_rad
+from .sim import FORWARD, LEFT, RIGHT, beam_angles_rad, beam_endpoints
 
 
 class Policy:
@@ -108,8 +108,8 @@ def scan_points(obs: np.ndarray, config: EnvConfig, within_m: float = 5.0) -> np
     `within_m` [m]; beams that hit nothing are left out."""
     dist = np.asarray(obs, dtype=np.float64) * config.max_range_m
     keep = (obs < 1.0) & (dist < within_m)
-    angles = beam_angles_rad(config)[keep]
-    return np.stack([dist[keep] * np.cos(angles), dist[keep] * np.sin(angles)], axis=1)
+    return np.stack(beam_endpoints((0.0, 0.0, 0.0), beam_angles_rad(config)[keep], dist[keep]),
+                    axis=1)
 
 
 class WallFollowerPolicy(Policy):

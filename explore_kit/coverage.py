@@ -9,14 +9,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .maps import OccupancyMap
+from .maps import OccupancyMap, grid_to_cell
 
 
 class CoverageGrid:
     """The seen free cells of one map, updated from one scan at a time.
 
     `angles_rad` are the beam directions relative to the heading, `max_range_m` the LiDAR
-    range. Each beam is sampled every half cell, so no cell on its path is skipped.
+    range. Each beam is sampled every half cell [cells] from a quarter cell out, and at its
+    hit: every cell it runs through for half a cell or more is marked, and its hit's cell; a
+    cell whose corner it only clips may be missed.
     """
 
     def __init__(self, occ_map: OccupancyMap, angles_rad: np.ndarray, max_range_m: float):
@@ -46,8 +48,23 @@ class CoverageGrid:
 
         Returns the explored fraction of the map's free cells, in [0, 1].
         """
-        x, y, heading = pose
+        row, col = self._sample_cells(pose, ranges)
         rows, cols = self.map.shape
+        # A beam leaves the grid only onto the wall frame around it (`sim.build_walls`): its
+        # hit lies on the grid's edge, a rounding error outside at most, in the edge cell.
+        index = np.clip(row, 0, rows - 1) * cols + np.clip(col, 0, cols - 1)
+        self._seen_flat[index.ravel()] = True
+        self.n_seen = int(np.count_nonzero(self._seen_flat & self._free_flat))
+        return self.fraction
+
+    def _sample_cells(self, pose, ranges: np.ndarray):
+        """(row, col) int (n_beams, samples), unclipped: the cell of every sample of the scan.
+
+        The beam fan is rotated by the heading in float32 grid units [cells], not built with
+        `sim.beam_endpoints`: a hit on a cell's edge falls in one cell or the next by a
+        rounding error, and the reference results were measured with this arithmetic.
+        """
+        x, y, heading = pose
         res = self.map.resolution_m
         # Beam directions in the world frame: rotate the fixed beam fan by the heading.
         c, s = np.cos(heading), np.sin(heading)
@@ -55,13 +72,9 @@ class CoverageGrid:
         dir_y = (self._sin * c + self._cos * s).astype(np.float32)[:, None]
         # Samples past a beam's hit are pulled back onto the hit point.
         reach = np.minimum(self._samples[None, :], ranges[:, None] * (self.max_range_m / res))
-        col = ((x - self.map.origin_m[0]) / res + dir_x * reach).astype(np.int32)
-        row_up = ((y - self.map.origin_m[1]) / res + dir_y * reach).astype(np.int32)
-        index = (rows - 1 - row_up) * cols + col
-        np.clip(index, 0, rows * cols - 1, out=index)  # the border of a map is wall anyway
-        self._seen_flat[index.ravel()] = True
-        self.n_seen = int(np.count_nonzero(self._seen_flat & self._free_flat))
-        return self.fraction
+        u = (x - self.map.origin_m[0]) / res + dir_x * reach
+        v = (y - self.map.origin_m[1]) / res + dir_y * reach
+        return grid_to_cell(u, v, self.map.shape[0])
 
     @property
     def fraction(self) -> float:

@@ -15,7 +15,7 @@ import numpy as np
 from .config import EnvConfig
 from .coverage import CoverageGrid
 from .maps import OccupancyMap, check_start, load_map, resolve_map_path
-from .sim import World
+from .sim import World, beam_endpoints
 
 BEFORE_RESET = "Cannot call env.step() before calling env.reset()"
 """gymnasium's own words (the OrderEnforcing wrapper's ResetNeeded)."""
@@ -127,11 +127,10 @@ class ExploreEnv(gym.Env):
 
     def scan_points(self) -> np.ndarray:
         """World (x, y) [m] of the current scan's hits, float32 (n_hits, 2); misses left out."""
-        x, y, heading = self.pose
         hit = self.ranges < 1.0
-        angles = heading + self.world.beam_angles[hit]
         dist = self.ranges[hit] * self.config.max_range_m
-        return np.stack([x + dist * np.cos(angles), y + dist * np.sin(angles)], axis=1).astype(np.float32)
+        return np.stack(beam_endpoints(self.pose, self.world.beam_angles[hit], dist),
+                        axis=1).astype(np.float32)
 
     def render(self):
         """Top-down RGB image (uint8, rows x cols x 3) in "rgb_array" mode; None otherwise."""

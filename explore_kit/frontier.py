@@ -33,7 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import EnvConfig
-from .sim import FORWARD, LEFT, beam_angles_rad, read_robot_spec, robot_urdf_path
+from .maps import world_to_cell
+from .sim import FORWARD, LEFT, beam_angles_rad, beam_endpoints, read_robot_spec, robot_urdf_path
 
 UNKNOWN, FREE, OCCUPIED = -1, 0, 1
 """Cell states of an `ExplorationGrid` (int8)."""
@@ -165,9 +166,7 @@ class ExplorationGrid:
 
     def cell_of(self, x, y):
         """(row, col) of world points [m]; int arrays, not clipped to the grid."""
-        res = self.resolution_m
-        return (np.floor((np.asarray(y) - self.origin_m[1]) / res).astype(np.int64),
-                np.floor((np.asarray(x) - self.origin_m[0]) / res).astype(np.int64))
+        return world_to_cell(x, y, self.origin_m, self.resolution_m)  # row 0 at the bottom
 
     def centre_of(self, row, col):
         """World (x, y) [m] of cell centres."""
@@ -200,24 +199,19 @@ class ExplorationGrid:
     def update(self, pose, ranges: np.ndarray) -> None:
         """Add one scan: `ranges` (n_beams,) as fractions of the maximum range, taken from
         `pose` = (x [m], y [m], heading [rad]), the LiDAR's position."""
-        x, y, heading = pose
-        self._cover(x, y)
-        angles = heading + self.beam_angles
-        cos, sin = np.cos(angles), np.sin(angles)
+        self._cover(pose[0], pose[1])
         dist = np.asarray(ranges, dtype=np.float64) * self.max_range_m
         # Free: every sample short of the beam's end.
         along = self._samples[None, :]
         passed = along < dist[:, None]
-        fx = (x + cos[:, None] * along)[passed]
-        fy = (y + sin[:, None] * along)[passed]
-        row, col = self.cell_of(fx, fy)
+        fx, fy = beam_endpoints(pose, self.beam_angles[:, None], along)
+        row, col = self.cell_of(fx[passed], fy[passed])
         not_wall = self.state[row, col] != OCCUPIED
         self.state[row[not_wall], col[not_wall]] = FREE
         # Occupied: the cell of each hit, nudged 1 mm into the wall (a beam that hits
         # nothing reads exactly 1.0).
         hit = ranges < 1.0
-        end = dist[hit] + 1e-3
-        row, col = self.cell_of(x + cos[hit] * end, y + sin[hit] * end)
+        row, col = self.cell_of(*beam_endpoints(pose, self.beam_angles[hit], dist[hit] + 1e-3))
         self.state[row, col] = OCCUPIED
 
     def occupied_points(self, x: float, y: float, radius_m: float) -> np.ndarray:

@@ -36,6 +36,26 @@ rectangle, and pybullet's createCollisionShape takes at most 131,072 vertices (m
 pybullet 3.2.7: 16,384 rectangles build, 16,385 fail with "createCollisionShape failed")."""
 
 
+def grid_to_cell(u, v, height: int | None = None):
+    """(row, col) int64 of the cells holding grid points (u, v) [cells from the grid's corner].
+
+    The kit's one rounding rule: floor, so a point a hair left of the grid (u = -1e-6) is in
+    column -1, outside it, never in column 0. `height` (rows) counts rows from the top, as
+    `OccupancyMap` does; None counts them up from v = 0. Unclipped.
+    """
+    col = np.floor(u).astype(np.int64)
+    row_up = np.floor(v).astype(np.int64)
+    return (row_up if height is None else height - 1 - row_up), col
+
+
+def world_to_cell(x, y, origin_m, resolution_m: float, height: int | None = None):
+    """(row, col) int64 of the cells holding world points (x, y) [m] on a grid whose corner
+    cell starts at `origin_m` (x, y) [m], cells `resolution_m` [m] a side; `height` as in
+    `grid_to_cell`. Unclipped."""
+    return grid_to_cell((np.asarray(x) - origin_m[0]) / resolution_m,
+                        (np.asarray(y) - origin_m[1]) / resolution_m, height)
+
+
 @dataclass(frozen=True)
 class OccupancyMap:
     """A 2-D occupancy grid in metres."""
@@ -69,9 +89,7 @@ class OccupancyMap:
 
     def world_to_cell(self, x, y):
         """Grid (row, col) of world points (x, y) [m]; arrays in, int arrays out (unclipped)."""
-        col = np.floor((np.asarray(x) - self.origin_m[0]) / self.resolution_m).astype(np.int64)
-        row_from_bottom = np.floor((np.asarray(y) - self.origin_m[1]) / self.resolution_m)
-        return self.shape[0] - 1 - row_from_bottom.astype(np.int64), col
+        return world_to_cell(x, y, self.origin_m, self.resolution_m, self.shape[0])
 
     def cell_to_world(self, row, col):
         """World (x, y) [m] of the centre of grid cells (row, col)."""

@@ -47,7 +47,8 @@ from collections import deque
 import numpy as np
 
 from .config import EnvConfig
-from .maps import OccupancyMap, load_map
+from .maps import OccupancyMap, grid_to_cell, load_map, world_to_cell
+from .sim import beam_endpoints
 
 LATTICE_M = 0.05
 """Side of the sub-cells on which the robot's clearance is measured [m]."""
@@ -123,9 +124,8 @@ def lattice_index(occ_map: OccupancyMap, points_m, f: int):
     """
     points = np.atleast_2d(np.asarray(points_m, dtype=np.float64))
     step = occ_map.resolution_m / f
-    col = np.floor((points[:, 0] - occ_map.origin_m[0]) / step).astype(np.int64)
-    row_up = np.floor((points[:, 1] - occ_map.origin_m[1]) / step).astype(np.int64)
-    row = occ_map.shape[0] * f - 1 - row_up  # row 0 is the top
+    row, col = world_to_cell(points[:, 0], points[:, 1], occ_map.origin_m, step,
+                             occ_map.shape[0] * f)
     inside = (row >= 0) & (row < occ_map.shape[0] * f) & (col >= 0) & (col < occ_map.shape[1] * f)
     if not inside.all():
         bad = int(np.flatnonzero(~inside)[0])
@@ -243,13 +243,12 @@ def visible_cells(occ_map: OccupancyMap, reachable: np.ndarray, max_range_m: flo
     # Sample offsets of every ray in map cells: (n_rays, samples); rows grow downwards.
     angles = np.linspace(0.0, 2 * math.pi, n_rays, endpoint=False)
     dist = np.arange(0.25, max_range_m / res, 0.5)
-    d_col = np.cos(angles)[:, None] * dist
-    d_row = -np.sin(angles)[:, None] * dist
+    d_col, d_up = beam_endpoints((0.0, 0.0, 0.0), angles[:, None], dist)
     points = viewpoints(occ_map, reachable, spacing_m) + pad
     for start in range(0, len(points), chunk):
         p = points[start:start + chunk, None, None, :]
-        index = (np.floor(p[..., 1] + d_row).astype(np.int32) * width
-                 + np.floor(p[..., 0] + d_col).astype(np.int32))
+        row, col = grid_to_cell(p[..., 0] + d_col, p[..., 1] - d_up)  # rows grow downwards
+        index = row * width + col
         blocked = np.logical_or.accumulate(walls_flat[index], axis=2)
         seen[index[~blocked]] = True
     visible = seen.reshape(walls.shape)[pad:-pad, pad:-pad] & ~occ_map.occupied

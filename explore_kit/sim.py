@@ -69,6 +69,18 @@ def beam_angles_rad(config: EnvConfig) -> np.ndarray:
     return np.linspace(-config.fov_rad / 2, config.fov_rad / 2, config.n_beams)
 
 
+def beam_endpoints(pose, angles_rad, ranges_m):
+    """World (x, y) [m] of the points `ranges_m` [m] along the beams `angles_rad` [rad].
+
+    pose: (x [m], y [m], heading [rad]) of the sensor; angles relative to the heading, as
+    `beam_angles_rad` gives them. angles and ranges broadcast (e.g. (n, 1) angles and (k,)
+    distances give (n, k) points of every beam); pose (0, 0, 0) gives the robot frame.
+    """
+    x, y, heading = pose
+    angles = heading + np.asarray(angles_rad)
+    return x + ranges_m * np.cos(angles), y + ranges_m * np.sin(angles)
+
+
 class World:
     """One pybullet physics world holding the walls of a map and one robot.
 
@@ -155,13 +167,10 @@ class World:
         The sensor sits `lidar_height_m` above the floor, above the robot's body, so no beam
         can hit the robot itself; a beam that hits nothing reads 1.0.
         """
-        x, y, heading = self.pose() if pose is None else pose
-        angles = heading + self.beam_angles
-        reach = self.config.max_range_m
-        self._ray_from[:, 0] = x
-        self._ray_from[:, 1] = y
-        self._ray_to[:, 0] = x + reach * np.cos(angles)
-        self._ray_to[:, 1] = y + reach * np.sin(angles)
+        pose = self.pose() if pose is None else pose
+        self._ray_from[:, 0], self._ray_from[:, 1] = pose[0], pose[1]
+        self._ray_to[:, 0], self._ray_to[:, 1] = beam_endpoints(pose, self.beam_angles,
+                                                                self.config.max_range_m)
         hits = p.rayTestBatch(self._ray_from, self._ray_to, numThreads=1,
                               physicsClientId=self.client)
         return np.array([hit[2] for hit in hits], dtype=np.float32)

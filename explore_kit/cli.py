@@ -80,12 +80,11 @@ def _continued_recording(path):
 
 
 def _cmd_train(args) -> int:
-    import torch
-
     from .run_folder import RunFolder
+    from .runtime import set_torch_for_small_nets
     from .train import train
 
-    torch.set_num_threads(1)
+    set_torch_for_small_nets()
     config = _config(args.quick, args.episodes)
     if args.scale is not None:
         config = replace(config, curiosity=replace(config.curiosity, scale=args.scale))
@@ -112,11 +111,10 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_evaluate(args) -> int:
-    import torch
-
+    from .runtime import set_torch_for_small_nets
     from .train import evaluate
 
-    torch.set_num_threads(1)
+    set_torch_for_small_nets()
     config = _config(args.quick)
     rrd = _check_recording_path(args.rrd)
     recorder = _recorder(rrd, map=args.map, policy=str(args.policy), seed=args.seed,

@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup reproduce test bench lab clean
+.PHONY: setup reproduce test bench mutants lab clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,9 @@ test: $(STAMP)             ## unit tests and the notebooks in quick mode
 
 bench: $(STAMP)            ## speed benchmark, printed and written to runs/bench.json
 	$(BIN)/explore-kit bench --json runs/bench.json
+
+mutants: $(STAMP)          ## break the training protocol one line at a time; every break must fail a test
+	$(BIN)/python scripts/mutants.py
 
 lab: $(STAMP)              ## JupyterLab on the notebooks
 	$(BIN)/jupyter lab notebooks/

@@ -231,7 +231,8 @@ class Run:
         torch.manual_seed(seed)
         self.env = make_env(map_name, config)
         self.agent = DDQNAgent(config.agent, obs_dim=config.env.n_beams, n_actions=3, seed=seed)
-        self.curiosity = (Curiosity(config.curiosity, obs_dim=config.env.n_beams, seed=seed + 10_000)
+        self.curiosity = (Curiosity(config.curiosity, obs_dim=config.env.n_beams, seed=seed + 10_000,
+                                    backend=config.agent.backend)
                           if reward == "curiosity" else None)
         self.rng = np.random.default_rng(seed)  # epsilon-greedy and replay sampling
         self.buffer = ReplayBuffer(config.agent.buffer_size, config.env.n_beams, self.rng)

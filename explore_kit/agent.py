@@ -14,15 +14,17 @@ Two backends, `AgentConfig.backend`, one agent. "torch" is the code to read: `nn
 networks, `loss.backward()` and `torch.optim.Adam`, as in CleanRL's dqn.py. "fast", the default,
 runs the same step inside the same methods with `explore_kit.fastnets`: all weights of a net in
 one flat tensor, the backward pass written out by hand, and an Adam of seven tensor ops on the
-flat tensor. On these tiny nets torch's fixed per-call costs (autograd's bookkeeping, Adam's
-Python loop over the parameters) outweigh the arithmetic, so the fast backend takes about half
-the time per update (measured on 2 shared cores, median of interleaved rounds: 0.53 ms against
-1.1 ms for `DDQNAgent.update`, 0.38 against 0.86 ms for `Curiosity.update`). It trained the
-reference run in results/, so a seed gives that run's numbers bit for bit. Both backends start
-from the same weights for a seed, give the same losses and weights to about 1e-7 relative over
-hundreds of updates (here even the same bits with batches of 64; fastnets says why that is
-luck), and read and write the same state dicts (keys layers.0.weight, layers.0.bias, ...; the
-Adam moments in one flat form).
+flat tensor. On these tiny nets torch's fixed per-call costs (autograd's bookkeeping, the
+optimiser's machinery) outweigh the arithmetic, so the fast backend takes about half the time
+per update: 0.55 ms against 1.1 ms for `DDQNAgent.update`, 0.44 against 0.93 ms for
+`Curiosity.update` (2 shared cores, medians of 31 interleaved rounds of 100 updates; with
+torch.optim.Adam's defaults instead of fused=True the torch backend takes 1.4 and 1.25 ms). It
+trained the reference run in results/, so a seed gives that run's numbers bit for bit. Both
+backends start from the same weights for a seed, give the same losses and weights up to
+float32 rounding (about 1e-7 relative after 200 updates; fastnets says why the bits differ),
+and read and write the same state dicts (keys layers.0.weight, layers.0.bias, ...; the Adam
+moments in one flat form), so a checkpoint of one loads into the other and `load_policy` reads
+both.
 
 Torch settings for nets this small (one thread, denormals flushed to zero) are made in one
 place, `explore_kit.runtime.set_torch_for_small_nets()`, which training and evaluation call;
@@ -274,15 +276,18 @@ def _as_float(x) -> torch.Tensor:
 
 def adam(net: nn.Module, learning_rate: float, backend: str):
     """The optimiser of a net: torch.optim.Adam ("torch"), or fastnets.Adam on the flat
-    weights of its `layers` ("fast"). The same maths (Kingma & Ba, 2015)."""
+    weights of its `layers` ("fast"). The same maths (Kingma & Ba, 2015).
+
+    fused=True computes Adam for all parameters in one kernel instead of several tensor ops per
+    parameter: about 1.3x faster per update on these nets than the default (and than
+    foreach=True, which is no faster here). torch before 2.4 has no fused Adam on the CPU.
+    """
     if backend == "fast":
         return fastnets.Adam(net.layers.flat_params, net.layers.flat_grads, learning_rate)
-    return torch.optim.Adam(net.parameters(), lr=learning_rate, foreach=TORCH_ADAM_FOREACH)
-
-
-TORCH_ADAM_FOREACH = True
-"""torch.optim.Adam's foreach=True: one C++ call per formula for all parameters, not a Python
-loop over them (about 1.5x faster per update here; fused=True is no faster on the CPU)."""
+    try:
+        return torch.optim.Adam(net.parameters(), lr=learning_rate, fused=True)
+    except RuntimeError:  # torch < 2.4: fused only on GPUs
+        return torch.optim.Adam(net.parameters(), lr=learning_rate)
 
 
 # --- the agent ----------------------------------------------------------------------------------

@@ -10,13 +10,13 @@ tensor (Adam is then seven tensor ops on it, class `Adam`), writes out the backw
 hand (the chain rule in four lines) and runs its fast paths (`predict`, `activations`) on
 detached views of the weights, which autograd ignores without any context manager.
 
-Same numbers as the autograd backend, and the same initial weights for a seed. The same bits
-only by luck: here (torch 2.13 on the CPU, one thread, batches of 64) they agree bit for bit,
-but the hand-written backward divides the Huber gradient by B where autograd multiplies by
-1/B (equal only when B is a power of two), writes dL/dW as one matrix product g^T h where
-autograd takes (h^T g)^T (another BLAS may sum them in another order), and torch.optim.Adam's
-fused kernel rounds its formula differently. With batches of 50 the two drift apart by about
-1e-7 relative (a float32 rounding or two) over 200 updates; tests/test_fastnets.py allows 1e-5.
+Same numbers as the autograd backend, and the same initial weights for a seed, but not the
+same bits: torch.optim.Adam's fused kernel (the autograd backend's optimiser) rounds the Adam
+formula differently from `Adam.step`, the hand-written backward divides the Huber gradient by B
+where autograd multiplies by 1/B (equal only when B is a power of two), and it writes dL/dW as
+one matrix product g^T h where autograd takes (h^T g)^T, which a BLAS may sum in another order.
+Measured over 200 updates the two drift apart by about 1e-7 relative (a float32 rounding or
+two); tests/test_fastnets.py allows 1e-5.
 
 State is interchangeable: a FlatMLP's state_dict keys are those of agent.MLP (0.weight, 0.bias,
 1.weight, ...), and the Adam state of either backend is stored in this module's flat form

@@ -2,15 +2,14 @@
 and .to(), and its agreement with the autograd backend, step for step.
 
 Tolerance of the agreement: 1e-5 relative (1e-6 absolute on weights of size ~0.1). Both
-backends compute the same formulas from the same initial weights; they can differ only by
-float32 rounding (eps 1.2e-7), because the hand-written backward divides the Huber gradient
-by B where autograd multiplies by 1/B, writes dL/dW as g^T h where autograd takes (h^T g)^T, and
-torch.optim.Adam's fused kernel rounds differently. Adam's steps are normalised (lr m / sqrt(v)),
-so such roundings do not grow fast: measured over 200 updates they stay near 1e-7 relative
-(batches of 50; with batches of 64 the bits agree here). 1e-5 leaves a margin of about 100 for
-other BLAS builds and torch versions, and is still far below what a real bug moves (a wrong
-gradient, a missed bias correction or a wrong sync changes the losses by 1e-3 or more within a
-few updates).
+backends compute the same formulas from the same initial weights; they differ only by float32
+rounding (eps 1.2e-7): torch.optim.Adam's fused kernel rounds the Adam formula differently,
+the hand-written backward divides the Huber gradient by B where autograd multiplies by 1/B,
+and it writes dL/dW as g^T h where autograd takes (h^T g)^T. Adam's steps are normalised
+(lr m / sqrt(v)), so such roundings do not grow fast: measured over 200 updates they stay near
+1e-7 relative. 1e-5 leaves a margin of about 100 for other BLAS builds and torch versions, and
+is still far below what a real bug moves (a learning rate 1 % off, a gradient 0.1 % off or
+another Adam eps fail it within a few updates; test_a_wrong_step_breaks_the_agreement).
 """
 
 import copy
@@ -36,8 +35,8 @@ def weights(net) -> torch.Tensor:
 
 
 def batches(seed, n, batch_size=50):
-    """Replay-like batches (batch size 50: not a power of two, so the backends' roundings can
-    differ); rewards 0 or -100, done on the -100 rows."""
+    """Replay-like batches (batch size 50: not a power of two, so the Huber gradients round
+    differently too); rewards 0 or -100, done on the -100 rows."""
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(n):

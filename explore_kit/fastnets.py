@@ -4,8 +4,9 @@ pass and an Adam of seven tensor ops.
 `DDQNAgent` and `Curiosity` (explore_kit.agent, explore_kit.curiosity) train with either
 backend; this module holds what the fast one runs inside their methods. Why it exists: on nets
 of 64 units torch's fixed per-call costs outweigh the arithmetic. Autograd's bookkeeping costs
-more than the matrix products, `torch.optim.Adam` loops over the parameters in Python, and even
-a `no_grad` block costs microseconds. So `FlatMLP` keeps all weights of a network in one flat
+more than the matrix products, a `torch.optim.Adam` step spends tens of microseconds in Python
+machinery (state lookups, checks, one call per parameter tensor), and even a `no_grad` block
+costs microseconds. So `FlatMLP` keeps all weights of a network in one flat
 tensor (Adam is then seven tensor ops on it, class `Adam`), writes out the backward pass by
 hand (the chain rule in four lines) and runs its fast paths (`predict`, `activations`) on
 detached views of the weights, which autograd ignores without any context manager.

@@ -281,7 +281,14 @@ class RunFolder:
         except ValueError:
             raise ValueError(f"'{path}' is not valid JSON: pass --overwrite to start the run "
                              f"again.") from None
-        return {key: saved.get(key) for key in ("map", "reward", "seed", "config")}
+        context = {key: saved.get(key) for key in ("map", "reward", "seed", "config")}
+        try:  # a config stored before a field was added reads with that field's default
+            from .config import from_dict
+
+            context["config"] = json.loads(json.dumps(from_dict(context["config"]).to_dict()))
+        except (ValueError, TypeError, AttributeError):
+            pass  # unknown fields: compared as stored, so the refusal names them
+        return context
 
     def _empty(self) -> None:
         """Remove everything in the folder but the lock, if it is a run folder (or empty)."""

@@ -209,10 +209,11 @@ def format_table(results: dict) -> str:
 
 
 def main(json_path: str | None = None, quick: bool = False) -> dict:
-    """Run the benchmark in one thread, print the table, write JSON if asked."""
-    import torch
+    """Run the benchmark with torch set as for training (one thread, denormals flushed), print
+    the table, write JSON if asked."""
+    from .runtime import set_torch_for_small_nets
 
-    torch.set_num_threads(1)
+    set_torch_for_small_nets()
     results = run(quick=quick)
     print(format_table(results))
     if json_path:

@@ -126,9 +126,9 @@ def _make_policy(spec: PolicySpec, file_index: int, config: EnvConfig):
 def _run_chunk(task):
     """One pool task: a policy (one seed of it) from a slice of a map's start set."""
     spec, file_index, map_name, first, n, config = task
-    import torch
+    from .runtime import set_torch_for_small_nets
 
-    torch.set_num_threads(1)
+    set_torch_for_small_nets()
     starts = load_start_set(map_name, "test", config)[first:first + n]
     results = run_on_starts(_make_policy(spec, file_index, config), map_name, starts, config,
                             first_index=first)

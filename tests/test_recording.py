@@ -141,6 +141,39 @@ def test_ranges_read_back_as_logged(env, tmp_path):
     np.testing.assert_allclose(values, env.ranges, atol=1e-3)
 
 
+def test_batched_columns_match_rerun_own_conversion():
+    """The batch fast paths give what Rerun's own per-row conversion gives."""
+    import pyarrow as pa
+    import rerun as rr
+
+    from explore_kit.recording import columns
+
+    vectors = np.random.default_rng(0).random((5, 7)).astype(np.float16)
+    own = pa.concat_arrays([rr.components.TensorDataBatch(v).as_arrow_array() for v in vectors])
+    assert columns.vector_rows(vectors).to_pylist() == own.to_pylist()
+    points = np.random.default_rng(1).random((9, 3)).astype(np.float32)
+    strips = columns.rows_of(rr.components.LineStrip3DBatch, points, np.array([1, 3, 5]))
+    own = rr.components.LineStrip3DBatch([points[:1], points[1:4], points[4:]]).as_arrow_array()
+    assert strips.type == own.type and strips.to_pylist() == own.to_pylist()
+
+
+def test_ranges_fall_back_to_rerun_conversion(env, tmp_path, monkeypatch):
+    """Where the fast path does not match Rerun's layout, each row goes through Rerun."""
+    from explore_kit.recording import columns
+
+    monkeypatch.setattr(columns, "_vector_rows_checked", [False])
+    path = tmp_path / "fallback.rrd"
+    env.reset(seed=0)
+    with Recorder(path) as recorder:
+        recorder.log_map(env.map)
+        for step in range(2):
+            recorder.log_step(episode=0, step=step, pose=env.pose, ranges=env.ranges,
+                              scan_xy=env.scan_points(), explored=None, reward_extrinsic=0.0,
+                              reward_intrinsic=0.0)
+    for row in rows(read_recording(path), "/scan/ranges"):
+        np.testing.assert_allclose(row["BarChart:values"][0]["buffer"], env.ranges, atol=1e-3)
+
+
 def test_explored_is_logged_only_when_it_changes(run):
     path, steps = run
     explored = rows(read_recording(path), "/world/explored")

@@ -3,15 +3,15 @@
 A `Recorder` writes one recording per run (a `.rrd` file, or memory for a notebook);
 `show_in_notebook` embeds Rerun's viewer; `read_recording` and friends read a file back.
 
-| module          | what                                                               |
-|-----------------|--------------------------------------------------------------------|
-| `entities`      | the entity tree and timelines, drawing constants, colours, MapExtent |
-| `properties`    | the run's facts stored in the recording                            |
-| `recorder`      | `Recorder`: buffers steps, sends them per batch                     |
-| `columns`       | buffered steps as `rr.send_columns` columns (public Rerun API)     |
-| `blueprints`    | viewer layouts: map views, curves, paper figures 5-7               |
-| `reading`       | `.rrd` files read back: store, entities, roots, properties         |
-| `notebook`      | `show_in_notebook`                                                 |
+| module       | what                                                                  |
+|--------------|-----------------------------------------------------------------------|
+| `entities`   | the entity tree and timelines, drawing constants, colours, MapExtent  |
+| `properties` | the run's facts stored in the recording                               |
+| `recorder`   | `Recorder`: buffers steps, sends them per batch                       |
+| `columns`    | buffered steps as `rr.send_columns` columns (public Rerun API only)   |
+| `blueprints` | viewer layouts: map views, curves, paper figures 5-7                  |
+| `reading`    | `.rrd` files read back: store, entities, roots, properties            |
+| `notebook`   | `show_in_notebook`                                                    |
 
 The entity tree (root "" shown; see entities.py): `world/map`, `world/explored`,
 `world/robot` (Transform3D from the pose) with its child `world/robot/scan` (hits in the robot
@@ -19,9 +19,9 @@ frame), `world/trajectory`, `scan/ranges`, `rewards/*`, `curves/<key>`.
 """
 
 from .blueprints import (BLUEPRINT_NAMES, CURVE_GROUPS, FIGURES, FIT_MARGIN, NOTEBOOK_VIEWER_PX,
-                         VIEW_FOV_Y_RAD, camera_height_m, curves_view,
-                         default_blueprint, figure_blueprint, map_view, named_blueprint,
-                         ranges_view, rewards_view, side_by_side_blueprint)
+                         VIEW_FOV_Y_RAD, camera_height_m, curves_view, default_blueprint,
+                         figure_blueprint, map_view, named_blueprint, ranges_view, rewards_view,
+                         side_by_side_blueprint)
 from .entities import (CURVE_KEYS, EXPLORED_OPACITY, EXPLORED_VALUE, EXPLORED_Z_M,
                        MAP_OCCUPIED_VALUE, ROBOT_RADIUS_M, ROOT_COLORS, SCAN_Z_M, TIMELINES,
                        TRAJECTORY_KEEP, TRAJECTORY_STRIDE, TRAJECTORY_Z_M, MapExtent)

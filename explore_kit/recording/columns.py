@@ -130,7 +130,7 @@ def vector_rows(rows: np.ndarray) -> pa.Array:
     type_ids = pa.py_buffer(np.full(n, buffer.type_codes[0].as_py(), dtype=np.int8))
     value_offsets = pa.py_buffer(np.arange(n, dtype=np.int32))  # row i: item i of the member
     buffers = pa.Array.from_buffers(buffer.type, n, [None, type_ids, value_offsets], children=children)
-    shapes = cut_rows(pa.array([[k] * n], type=shape.type), np.ones(n, dtype=np.int64))
+    shapes = cut_rows(pa.array([[k] * n], type=shape.type), np.ones(n, dtype=np.int64))  # [k] each
     built = pa.StructArray.from_arrays([shapes, pa.nulls(n, type=names.type), buffers],
                                        fields=list(whole.type))
     if not _vector_rows_checked:

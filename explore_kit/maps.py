@@ -398,12 +398,18 @@ def _pose(path: Path, spec: dict, key: str, n: int):
     return tuple(float(v) for v in value)
 
 
-def _load_ascii(path: Path, spec: dict) -> OccupancyMap:
-    """The kit's format: `grid` lines of '#' (wall) and '.' (free)."""
+def _resolution(path: Path, spec: dict) -> float:
+    """The map file's cell side [m]: positive and within the kit's limits, or a ValueError."""
     resolution = _number(path, spec, "resolution")
     if resolution <= 0:
         raise ValueError(f"Map file '{path}': 'resolution' must be positive, got {resolution}.")
     _check_resolution(f"Map file '{path}'", resolution)
+    return resolution
+
+
+def _load_ascii(path: Path, spec: dict) -> OccupancyMap:
+    """The kit's format: `grid` lines of '#' (wall) and '.' (free)."""
+    resolution = _resolution(path, spec)
     if not isinstance(spec["grid"], str):
         raise ValueError(f"Map file '{path}': 'grid' must be a block of text lines.")
     lines = [line.rstrip() for line in spec["grid"].strip("\n").splitlines()]
@@ -440,10 +446,7 @@ def _load_ros(path: Path, spec: dict) -> OccupancyMap:
     image_path = path.parent / str(spec["image"])
     if not image_path.is_file():
         raise FileNotFoundError(f"Map file '{path}' names image '{image_path}', which does not exist.")
-    resolution = _number(path, spec, "resolution")
-    if resolution <= 0:
-        raise ValueError(f"Map file '{path}': 'resolution' must be positive, got {resolution}.")
-    _check_resolution(f"Map file '{path}'", resolution)
+    resolution = _resolution(path, spec)
     occupied_thresh = _number(path, spec, "occupied_thresh", 0.65)
     free_thresh = _number(path, spec, "free_thresh", 0.196)
     if not 0.0 <= free_thresh < occupied_thresh <= 1.0:

@@ -328,14 +328,20 @@ def unreachable_regions(occ_map: OccupancyMap, starts, robot_radius_m: float,
     area = float(cut_off.sum()) * occ_map.resolution_m**2
     # Best clearance with which each map cell can be reached (0: not by any free path).
     best = values.reshape(occ_map.shape[0], f, occ_map.shape[1], f).max(axis=(1, 3))
-    regions = []
-    for cells in components(cut_off):
-        region_m2 = len(cells) * occ_map.resolution_m**2
-        if region_m2 < MIN_REGION_M2:
-            continue
-        regions.append(_describe_region(occ_map, cells, best, cut_off, region_m2))
-    regions.sort(key=lambda r: -r["area_m2"])
-    return area, regions[:MAX_REGIONS]
+    return area, largest_places(occ_map, cut_off, lambda cells, region_m2: _describe_region(
+        occ_map, cells, best, cut_off, region_m2))
+
+
+def largest_places(occ_map: OccupancyMap, mask: np.ndarray, describe) -> list[dict]:
+    """`describe(cells, area [m²])` of each 4-connected group of `mask` of at least
+    MIN_REGION_M2, the largest "area_m2" first, at most MAX_REGIONS of them."""
+    places = []
+    for cells in components(mask):
+        area = len(cells) * occ_map.resolution_m**2
+        if area >= MIN_REGION_M2:
+            places.append(describe(cells, area))
+    places.sort(key=lambda r: -r["area_m2"])
+    return places[:MAX_REGIONS]
 
 
 def _describe_region(occ_map, cells, best, cut_off, region_m2) -> dict:
@@ -387,16 +393,13 @@ def tight_spots(occ_map: OccupancyMap, turn_radius_m: float, body_width_m: float
     """
     width = chord_widths_m(occ_map)
     narrow = ~occ_map.occupied & (width < 2 * turn_radius_m)
-    spots = []
-    for cells in components(narrow):
-        area = len(cells) * occ_map.resolution_m**2
-        if area < MIN_REGION_M2:
-            continue
+
+    def describe(cells, area):
         narrowest = float(width[cells[:, 0], cells[:, 1]].min())
-        spots.append({**_place(occ_map, cells, area), "width_m": round(narrowest, 3),
-                      "passable": "aligned" if narrowest >= body_width_m else "no"})
-    spots.sort(key=lambda r: -r["area_m2"])
-    return spots[:MAX_REGIONS]
+        return {**_place(occ_map, cells, area), "width_m": round(narrowest, 3),
+                "passable": "aligned" if narrowest >= body_width_m else "no"}
+
+    return largest_places(occ_map, narrow, describe)
 
 
 def _place(occ_map: OccupancyMap, cells: np.ndarray, area_m2: float) -> dict:

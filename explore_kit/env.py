@@ -14,7 +14,7 @@ import numpy as np
 
 from .config import EnvConfig
 from .coverage import CoverageGrid
-from .maps import OccupancyMap, check_start, load_map, resolve_map_path
+from .maps import OccupancyMap, check_start, load_map, resolve_map_path, world_to_cell
 from .sim import World, beam_endpoints
 
 BEFORE_RESET = "Cannot call env.step() before calling env.reset()"
@@ -154,9 +154,9 @@ def top_down_image(occ_map: OccupancyMap, explored: np.ndarray, pose, scan_xy: n
     px_per_m = scale / occ_map.resolution_m
 
     def to_px(x, y):
-        u = (np.asarray(x) - occ_map.origin_m[0]) * px_per_m
-        v = rows * scale - (np.asarray(y) - occ_map.origin_m[1]) * px_per_m
-        return np.clip(v.astype(int), 0, rows * scale - 1), np.clip(u.astype(int), 0, cols * scale - 1)
+        """(row, col) of the image pixels holding world points [m]: cells `scale` times finer."""
+        v, u = world_to_cell(x, y, occ_map.origin_m, occ_map.resolution_m / scale, rows * scale)
+        return np.clip(v, 0, rows * scale - 1), np.clip(u, 0, cols * scale - 1)
 
     if len(scan_xy):
         v, u = to_px(scan_xy[:, 0], scan_xy[:, 1])

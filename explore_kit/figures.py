@@ -69,20 +69,22 @@ def draw_map(occ_map: OccupancyMap, ax=None, title: str | None = None, explored=
     return ax
 
 
-def fig1(map_name="map1"):
-    """Fig. 1: Map-1, the training map (start pose in green)."""
+def map_figure(map_name, title: str):
+    """One map drawn alone (walls, free cells, start pose in green), 6 x 5 inches."""
     fig, ax = plt.subplots(figsize=(6, 5))
-    draw_map(load_map(map_name), ax, "Fig. 1: Map-1 (training)")
+    draw_map(load_map(map_name), ax, title)
     fig.tight_layout()
     return fig
+
+
+def fig1(map_name="map1"):
+    """Fig. 1: Map-1, the training map (start pose in green)."""
+    return map_figure(map_name, "Fig. 1: Map-1 (training)")
 
 
 def fig3(map_name="map2"):
     """Fig. 3: Map-2, the test map."""
-    fig, ax = plt.subplots(figsize=(6, 5))
-    draw_map(load_map(map_name), ax, "Fig. 3: Map-2 (test)")
-    fig.tight_layout()
-    return fig
+    return map_figure(map_name, "Fig. 3: Map-2 (test)")
 
 
 def _box(ax, xy, text, width=0.28, height=0.16, color="#dde8f5"):

@@ -155,6 +155,15 @@ def stratified_bootstrap_ci(scores, statistic: Callable = iqm, reps: int = 2000,
     return float(statistic(array)), float(low), float(high)
 
 
+def _paired(a, b, names: tuple[str, str], columns: str):
+    """Both as (runs, columns) arrays, or ValueError if their columns (tasks, starts) differ."""
+    a, b = _as_runs_by_tasks(a, names[0]), _as_runs_by_tasks(b, names[1])
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(f"{names[0]} and {names[1]} must hold the same {columns} (columns), got "
+                         f"{a.shape[1]} and {b.shape[1]}.")
+    return a, b
+
+
 # --- probability of improvement ---------------------------------------------------------------
 
 
@@ -165,10 +174,7 @@ def improvement_probability(x, y) -> float:
     fraction of all (x run, y run) pairs that x wins, a tie counting half. Identical samples
     give 0.5 and x always above y gives 1. `x` (runs_x, tasks), `y` (runs_y, tasks).
     """
-    x, y = _as_runs_by_tasks(x, "x"), _as_runs_by_tasks(y, "y")
-    if x.shape[1] != y.shape[1]:
-        raise ValueError(f"x and y must have the same tasks (columns), got {x.shape[1]} and "
-                         f"{y.shape[1]}.")
+    x, y = _paired(x, y, ("x", "y"), "tasks")
     # Every pair of runs, task by task: (runs_x, runs_y, tasks).
     wins = (x[:, None, :] > y[None, :, :]).mean(axis=(0, 1))
     ties = (x[:, None, :] == y[None, :, :]).mean(axis=(0, 1))
@@ -260,10 +266,7 @@ def two_way_difference_ci(a, b, confidence: float = 0.95, reps: int = 2000, seed
     the runs of each side independently (different training seeds). Use it for a learned
     policy against another (10 seeds each) or against a baseline (one run).
     """
-    a, b = _as_runs_by_tasks(a, "a"), _as_runs_by_tasks(b, "b")
-    if a.shape[1] != b.shape[1]:
-        raise ValueError(f"a and b must hold the same starts (columns), got {a.shape[1]} and "
-                         f"{b.shape[1]}.")
+    a, b = _paired(a, b, ("a", "b"), "starts")
     rng = np.random.default_rng(seed)
     picks = rng.integers(0, a.shape[1], size=(reps, a.shape[1]))
     diffs = _two_way_means(a, picks, rng) - _two_way_means(b, picks, rng)

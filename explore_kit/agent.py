@@ -46,7 +46,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from . import fastnets
-from .config import AgentConfig
+from .config import AgentConfig, check_choice
 
 LOSSES = ("huber", "mse")
 
@@ -304,8 +304,7 @@ class DDQNAgent:
     """
 
     def __init__(self, config: AgentConfig, obs_dim: int = 200, n_actions: int = 3, seed: int = 0):
-        if config.loss not in LOSSES:
-            raise ValueError(f"Unknown AgentConfig.loss {config.loss!r}: use 'huber' or 'mse'.")
+        check_choice(config.loss, LOSSES, "AgentConfig.loss")
         self.config, self.backend = config, fastnets.check_backend(config.backend)
         self.obs_dim, self.n_actions, self.gamma = int(obs_dim), int(n_actions), config.gamma
         generator = torch.Generator().manual_seed(seed)

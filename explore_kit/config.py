@@ -170,6 +170,16 @@ def with_changes(config, **changes):
     return replace(config, **changes)
 
 
+def check_choice(value, allowed, what: str):
+    """`value` if it is one of `allowed`, else ValueError in one sentence:
+    "Unknown reward 'novelty': use 'extrinsic' or 'curiosity'."."""
+    if value not in allowed:
+        names = [repr(choice) for choice in allowed]
+        options = names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
+        raise ValueError(f"Unknown {what} {value!r}: use {options}.")
+    return value
+
+
 QUICK_ENV_VAR = "EXPLORE_KIT_QUICK"
 
 

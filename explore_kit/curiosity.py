@@ -23,7 +23,7 @@ from torch import nn
 
 from . import fastnets
 from .agent import adam, mlp, read_checkpoint
-from .config import CuriosityConfig
+from .config import CuriosityConfig, check_choice
 
 ERRORS = ("mse", "signed")
 
@@ -106,9 +106,7 @@ class Curiosity:
 
     def __init__(self, config: CuriosityConfig, obs_dim: int = 200, seed: int = 0,
                  n_actions: int = 3, backend: str = "fast"):
-        if config.error not in ERRORS:
-            raise ValueError(f"Unknown CuriosityConfig.error {config.error!r}: use 'mse' or "
-                             f"'signed'.")
+        check_choice(config.error, ERRORS, "CuriosityConfig.error")
         self.config, self.backend = config, fastnets.check_backend(backend)
         generator = torch.Generator().manual_seed(seed)
         self.model = ForwardModel(obs_dim, config.hidden_sizes, n_actions, generator, backend)

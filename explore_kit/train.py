@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from .agent import DDQNAgent, QNetwork, ReplayBuffer, load_policy
-from .config import AgentConfig, TrainConfig, paper
+from .config import AgentConfig, TrainConfig, check_choice, paper
 from .curiosity import Curiosity
 from .env import ExploreEnv
 from .logs import CsvLog, format_row, read_log  # noqa: F401 (read_log, format_row: for notebooks)
@@ -46,9 +46,7 @@ def epsilon_at(episode: int, config: AgentConfig) -> float:
 
 def check_reward(reward: str) -> str:
     """The reward setting, or a ValueError naming the allowed ones."""
-    if reward not in REWARDS:
-        raise ValueError(f"Unknown reward {reward!r}: use 'extrinsic' or 'curiosity'.")
-    return reward
+    return check_choice(reward, REWARDS, "reward")
 
 
 def make_env(map_name, config: TrainConfig) -> ExploreEnv:
@@ -151,8 +149,7 @@ class Learner:
 
 def check_selection(config: TrainConfig) -> None:
     """ValueError in one sentence if the selection rule or its validation numbers are off."""
-    if config.selection not in SELECTIONS:
-        raise ValueError(f"Unknown selection {config.selection!r}: use 'validation' or 'paper'.")
+    check_choice(config.selection, SELECTIONS, "selection")
     if config.selection == "validation" and (config.validation_every <= 0 or config.validation_starts <= 0):
         raise ValueError(f"validation_every and validation_starts must be at least 1, got "
                          f"{config.validation_every} and {config.validation_starts}.")

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import EnvConfig
+from .config import EnvConfig, check_choice
 from .maps import OccupancyMap, load_map, resolve_map_path
 
 START_SET_KINDS = {"test": 50, "validation": 10}
@@ -100,9 +100,9 @@ def start_set_path(map_name, kind: str = "test") -> Path:
 
 
 def check_kind(kind: str) -> str:
-    if kind not in START_SET_KINDS:
-        raise ValueError(f"Unknown start set kind {kind!r}: use 'test' or 'validation'.")
-    return kind
+    """`kind` if it names a start set, else ValueError: "Unknown start set kind ...: use 'test'
+    or 'validation'."."""
+    return check_choice(kind, tuple(START_SET_KINDS), "start set kind")
 
 
 def write_start_set(path: Path, poses: np.ndarray, occ_map: OccupancyMap, kind: str, seed: int,

@@ -100,7 +100,19 @@ def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", se
         obs = next_obs
         if terminated or truncated:
             break
+    return episode_row(episode, info, ret_ext, ret_int if curious else None, losses_q, losses_f,
+                       start)
+
+
+def episode_row(episode: int, info: dict, ret_ext: float, ret_int: float | None, losses_q: list,
+                losses_f: list, start: float) -> dict:
+    """The log row of an episode that ended with `info` (the env's last step).
+
+    ret_ext, ret_int: the episode's summed rewards (ret_int None: no intrinsic reward was
+    computed); losses_q, losses_f: the loss of every update; start: its perf_counter() [s].
+    """
     steps = info["step"]
+    curious = ret_int is not None
     return {
         "episode": episode,
         "steps": steps,
@@ -288,19 +300,12 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
         raise ValueError(f"episodes must be at least 1, got {config.episodes}.")
     set_torch_for_small_nets()
     folder = _run_folder(out_dir, overwrite, resume, map, reward, seed)
-    checkpoint = folder.open({"map": str(map), "reward": reward, "seed": seed,
-                              "config": config.to_dict()}) if folder is not None else None
+    checkpoint = folder.open(_context(config, map, reward, seed)) if folder is not None else None
     run = validator = None
     try:
         run = Run(config, map, reward, seed)
-        first = 0
-        if checkpoint is not None:
-            first = run.restore(checkpoint)
-            folder.restore_replay(checkpoint, run.buffer)
-        if folder is not None:
-            folder.open_logs(first, validation=config.selection == "validation")
-            if config.selection == "validation":
-                validator = Validator(map, config)
+        first = _restore(run, folder, checkpoint)
+        validator = _open_logs(folder, config, map, first)
         if recorder is not None:
             recorder.log_map(run.env.map)
         return _train_episodes(run, config, seed, first, folder, validator, recorder,
@@ -351,11 +356,38 @@ def _train_episodes(run: Run, config: TrainConfig, seed, first, folder, validato
             folder.print_resume_hint(episode)
         raise
     if folder is not None:
-        folder.save_policy(LAST_FILE, run.agent)
-        if not folder.file(BEST_FILE).exists():
-            folder.save_policy(BEST_FILE, run.agent)  # fewer episodes than one validation period
-        folder.finish()
+        _finish(run, folder)
     return history
+
+
+def _context(config: TrainConfig, map, reward: str, seed: int) -> dict:
+    """What a run is, as its folder's config.json stores it (`RunFolder.open`)."""
+    return {"map": str(map), "reward": reward, "seed": seed, "config": config.to_dict()}
+
+
+def _restore(run: Run, folder, checkpoint) -> int:
+    """Load a folder's checkpoint (None: none) into the run; returns its first episode."""
+    if checkpoint is None:
+        return 0
+    first = run.restore(checkpoint)
+    folder.restore_replay(checkpoint, run.buffer)
+    return first
+
+
+def _open_logs(folder, config: TrainConfig, map, first: int) -> Validator | None:
+    """Open the folder's logs from episode `first`; returns the Validator if the run has one."""
+    if folder is None:
+        return None
+    folder.open_logs(first, validation=config.selection == "validation")
+    return Validator(map, config) if config.selection == "validation" else None
+
+
+def _finish(run: Run, folder) -> None:
+    """The run is complete: last.pt, best.pt if no check picked one, no checkpoint left."""
+    folder.save_policy(LAST_FILE, run.agent)
+    if not folder.file(BEST_FILE).exists():
+        folder.save_policy(BEST_FILE, run.agent)  # fewer episodes than one validation period
+    folder.finish()
 
 
 def _run_folder(out_dir, overwrite, resume, map, reward, seed) -> RunFolder | None:

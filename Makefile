@@ -11,10 +11,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q --upgrade pip
 	@# The CPU build of torch where this machine has it (small, no CUDA); else pip's choice.
 	$(BIN)/python -m pip install -q "torch==2.13.0" || echo "torch 2.13.0 not available here: pip will pick a torch>=2.2"
-	$(BIN)/python -m pip install -q -e ".[test,bench]"
+	$(BIN)/python -m pip install -q -e ".[test,bench,ray]"
 	touch $(STAMP)
 
-setup: $(STAMP)            ## create .venv and install the kit with its test and bench extras
+setup: $(STAMP)            ## create .venv and install the kit with its test, bench and ray extras
 
 reproduce: $(STAMP)        ## the paper reproduction: train both rewards on Map-1, test on Map-2
 	$(BIN)/explore-kit reproduce --out runs/reproduce --resume

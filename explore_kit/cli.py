@@ -150,7 +150,8 @@ def _cmd_reproduce(args) -> int:
     summary = reproduce(args.out, seeds=args.seeds, config=config, jobs=args.jobs,
                         overwrite=args.overwrite, resume=args.resume, recorder_factory=factory,
                         maps=args.maps, baselines=args.baselines,
-                        resume_command=_resume_command(args.argv))
+                        resume_command=_resume_command(args.argv),
+                        backend=args.backend, address=args.address)
     print()
     print(summary_table(summary))
     wall = summary["wall_s"]
@@ -306,6 +307,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--baselines", type=_names, default=list(BASELINE_NAMES),
                      help=f"baselines tested beside the learned policies, or 'none' "
                           f"(default: {','.join(BASELINE_NAMES)})")
+    rep.add_argument("--backend", choices=("local", "ray"), default="local",
+                     help="where the runs execute: a local process pool (default) or Ray "
+                          "(pip install -e '.[ray]')")
+    rep.add_argument("--address", metavar="ADDR",
+                     help="with --backend ray: a Ray cluster's head (host:port, ray://host:port "
+                          "or auto); default: a Ray started on this machine")
     rep.set_defaults(func=_cmd_reproduce)
 
     cmp_ = sub.add_parser("compare", help="policies from the same fixed starts, with intervals")

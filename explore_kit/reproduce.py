@@ -18,13 +18,13 @@ an earlier call finished, so a cut run goes on with --resume.
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import os
 import time
 from pathlib import Path
 
 import numpy as np
 
+from .backends import check_backend, run_tasks
 from .config import TrainConfig, paper
 from .evaluation import load_start_set, map_slug, run_on_starts, save_results
 from .logs import read_log
@@ -148,7 +148,8 @@ DEFAULT_SEEDS = tuple(range(10))
 def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig | None = None,
               jobs: int | None = None, progress: bool = True, overwrite: bool = False,
               resume: bool = False, recorder_factory=None, maps=TEST_MAPS,
-              baselines=BASELINE_NAMES, resume_command: str | None = None) -> dict:
+              baselines=BASELINE_NAMES, resume_command: str | None = None,
+              backend: str = "local", address: str | None = None) -> dict:
     """Train both rewards for every seed on Map-1, test the selected policies and the
     baselines on every map in `maps` from its fixed start set.
 
@@ -156,7 +157,10 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
     `recorder_factory(path) -> Recorder`, if given, records the Map-2 test of the first
     seed's two policies side by side in out_dir/test_map2.rrd. The folder is locked while
     this runs (`run_folder.FolderLock`); resume_command is printed when a run is cut.
+    backend, address: where the runs execute (`backends.run_tasks`: a local process pool by
+    default, or Ray); checked before anything runs.
     """
+    check_backend(backend, address)
     config = config if config is not None else paper()
     out = Path(out_dir)
     if (out / "summary.json").exists() and not (overwrite or resume):
@@ -168,13 +172,14 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
     try:
         return _reproduce(out, seeds, config, jobs, progress, overwrite, resume,
                           recorder_factory, maps, baselines,
-                          resume_command or f"reproduce(out_dir={str(out)!r}, resume=True)")
+                          resume_command or f"reproduce(out_dir={str(out)!r}, resume=True)",
+                          backend, address)
     finally:
         lock.release()
 
 
 def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, recorder_factory,
-               maps, baselines, resume_command) -> dict:
+               maps, baselines, resume_command, backend="local", address=None) -> dict:
     start = time.perf_counter()
     commit = git_commit()  # the code that trains, read before anything runs
     jobs = jobs or default_jobs()
@@ -183,12 +188,7 @@ def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, reco
                          progress, overwrite, resume, tuple(maps), commit, resume_command))
              for i, (seed, reward) in enumerate((s, r) for s in seeds for r in REWARDS)]
     tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
-    if jobs == 1:
-        for task in tasks:
-            _run_task(task)
-    else:
-        with mp.get_context("spawn").Pool(min(jobs, len(tasks))) as pool:
-            pool.map(_run_task, tasks, chunksize=1)
+    run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
     train_s = time.perf_counter() - start
 
     if recorder_factory is not None:

@@ -101,16 +101,26 @@ class FlatMLP(nn.ModuleList):
         self.flat_params, self.flat_grads = flat_params, flat_grads
         params, grads = _views(flat_params, shapes), _views(flat_grads, shapes)
         self.weight_grads, self.bias_grads = grads[0::2], grads[1::2]
-        for weight, bias in zip(params[0::2], params[1::2]):
-            layer = nn.utils.skip_init(nn.Linear, weight.shape[1], weight.shape[0])
+        if len(self) == 0:  # the first call makes the layers
+            for weight in params[0::2]:
+                self.append(nn.utils.skip_init(nn.Linear, weight.shape[1], weight.shape[0]))
+        for layer, weight, bias in zip(self, params[0::2], params[1::2]):
             layer.weight, layer.bias = nn.Parameter(weight), nn.Parameter(bias)
-            self.append(layer)
         # The same Parameters in plain lists (nn.Module attribute lookups cost microseconds),
         # and detached views of them, which autograd ignores.
         self.weights = [layer.weight for layer in self]
         self.biases = [layer.bias for layer in self]
         self.weight_data = [weight.detach() for weight in self.weights]
         self.bias_data = [bias.detach() for bias in self.biases]
+
+    def move_to(self, flat_params: torch.Tensor, flat_grads: torch.Tensor) -> None:
+        """Copy the weights and gradients into `flat_params` and `flat_grads` (1-D float32
+        tensors of the same length, e.g. rows of a `StackedMLP`) and make the layers views of
+        them from now on. Everything that holds the layers (a QNetwork, its state_dict) keeps
+        working; an `Adam` on the old tensors must be moved too (`StackedAdam` does)."""
+        flat_params.copy_(self.flat_params)
+        flat_grads.copy_(self.flat_grads)
+        self._bind(flat_params, flat_grads)
 
     @classmethod
     def copy_of(cls, layers: nn.Module) -> FlatMLP:
@@ -195,11 +205,13 @@ def td_loss_grad(q: torch.Tensor, target: torch.Tensor, loss: str = "huber") -> 
     """d td_loss(q, target, loss) / dq, by hand (agent.td_loss is the loss itself).
 
     "huber": (q - Y) clipped to [-1, 1], over B: DQN's error clipping. "mse": 2 (q - Y) / B.
+    q, target: (B,), or (K, B) for K runs at once (a `StackedMLP`'s): B is the last dimension.
     """
     error = q - target
+    batch = error.shape[-1]  # B; q and target may also be stacks (K, B) of K runs
     if loss == "huber":
-        return error.clamp(-1.0, 1.0).div_(error.numel())
-    return error.mul(2.0 / error.numel())
+        return error.clamp(-1.0, 1.0).div_(batch)
+    return error.mul(2.0 / batch)
 
 
 # --- Adam -----------------------------------------------------------------------------------------
@@ -226,15 +238,9 @@ class Adam:
 
     def step(self) -> None:
         """One Adam step with the gradients now in `grads`."""
-        beta1, beta2 = self.betas
         self.steps += 1
-        self.exp_avg.lerp_(self.grads, 1.0 - beta1)
-        self.exp_avg_sq.mul_(beta2).addcmul_(self.grads, self.grads, value=1.0 - beta2)
-        bias_correction1 = 1.0 - beta1 ** self.steps
-        bias_correction2 = 1.0 - beta2 ** self.steps
-        torch.sqrt(self.exp_avg_sq, out=self._denominator)
-        self._denominator.div_(math.sqrt(bias_correction2)).add_(self.eps)
-        self.params.addcdiv_(self.exp_avg, self._denominator, value=-self.lr / bias_correction1)
+        _adam_update(self.params, self.grads, self.exp_avg, self.exp_avg_sq, self._denominator,
+                     self.steps, self.lr, self.betas, self.eps)
 
     def state_dict(self) -> dict:
         """The step count and both moments (copies)."""
@@ -247,6 +253,19 @@ class Adam:
         self.steps = state["steps"]
         self.exp_avg.copy_(state["exp_avg"])
         self.exp_avg_sq.copy_(state["exp_avg_sq"])
+
+
+def _adam_update(params, grads, exp_avg, exp_avg_sq, denominator, steps: int, lr: float,
+                 betas: tuple[float, float], eps: float) -> None:
+    """The t-th Adam step (t = `steps`) in place, elementwise: one row or a stack of rows."""
+    beta1, beta2 = betas
+    exp_avg.lerp_(grads, 1.0 - beta1)
+    exp_avg_sq.mul_(beta2).addcmul_(grads, grads, value=1.0 - beta2)
+    bias_correction1 = 1.0 - beta1 ** steps
+    bias_correction2 = 1.0 - beta2 ** steps
+    torch.sqrt(exp_avg_sq, out=denominator)
+    denominator.div_(math.sqrt(bias_correction2)).add_(eps)
+    params.addcdiv_(exp_avg, denominator, value=-lr / bias_correction1)
 
 
 def check_adam_state(state, n_params: int, source: str = "the state dict") -> None:
@@ -294,3 +313,122 @@ def load_adam_state_dict(optimizer, state: dict, source: str = "the state dict")
     for p, exp_avg, exp_avg_sq in zip(params, *moments):
         optimizer.state[p] = {"step": torch.tensor(float(state["steps"])),
                               "exp_avg": exp_avg.clone(), "exp_avg_sq": exp_avg_sq.clone()}
+
+
+# --- stacks: K nets of one shape, one batched op for all --------------------------------------
+
+
+def _rows(n_rows: int, length: int) -> torch.Tensor:
+    """A zero (n_rows, length) float32 tensor whose rows start 64 bytes apart or a multiple of
+    that, as a lone tensor of its own would (torch aligns its allocations to 64 bytes)."""
+    padded = -(-length // 16) * 16  # 16 floats = 64 bytes
+    return torch.zeros(n_rows, padded)[:, :length]
+
+
+class StackedMLP:
+    """K FlatMLPs of the same sizes run as one: their `flat_params` and `flat_grads` become
+    the rows of two (K, P) tensors, and every layer is one batched op for all K nets.
+
+    The forward pass is `torch.baddbmm` (K matrix products x_k W_k^T + b_k in one call), the
+    hand-written backward `torch.bmm` and `torch.sum` over the batch dimension. On this
+    machine (one torch thread, denormals flushed) each row of these ops gives exactly the bits
+    the net's own `activations` and `backward` give (`tests/test_population.py`); the one
+    shape that does not is a single input through a 64 -> 3 layer (torch's small-matrix
+    kernel), which acting therefore does per net.
+
+    Each FlatMLP keeps working alone (predict, state_dict, load_state_dict, torch.save): its
+    layers are now views of its row (`FlatMLP.move_to`). Inputs are stacks (K, B, n_in).
+    """
+
+    def __init__(self, nets: Sequence[FlatMLP]):
+        if not nets or len({net.sizes for net in nets}) != 1:
+            raise ValueError(f"A StackedMLP needs one or more nets of the same sizes, got "
+                             f"{[net.sizes for net in nets]}.")
+        self.nets, self.sizes = list(nets), nets[0].sizes
+        self.flat_params = _rows(len(nets), nets[0].flat_params.numel())
+        self.flat_grads = _rows(len(nets), nets[0].flat_params.numel())
+        for row, net in enumerate(self.nets):
+            net.move_to(self.flat_params[row], self.flat_grads[row])
+        self.weights, self.biases, self.weight_grads, self.bias_grads = [], [], [], []
+        offset, k = 0, len(nets)
+        for n_in, n_out in zip(self.sizes[:-1], self.sizes[1:]):
+            weight, bias = slice(offset, offset + n_out * n_in), slice(offset + n_out * n_in,
+                                                                      offset + n_out * (n_in + 1))
+            self.weights.append(self.flat_params[:, weight].view(k, n_out, n_in))
+            self.biases.append(self.flat_params[:, bias].view(k, 1, n_out))
+            self.weight_grads.append(self.flat_grads[:, weight].view(k, n_out, n_in))
+            self.bias_grads.append(self.flat_grads[:, bias])
+            offset += n_out * (n_in + 1)
+
+    def __len__(self) -> int:
+        return len(self.nets)
+
+    def activations(self, x: torch.Tensor) -> list[torch.Tensor]:
+        """[x, h_1, ..., h_L] for inputs x (K, B, n_in): FlatMLP.activations of every net."""
+        outputs = [x]
+        last = len(self.weights) - 1
+        for index, (weight, bias) in enumerate(zip(self.weights, self.biases)):
+            x = torch.baddbmm(bias, x, weight.transpose(1, 2))
+            if index < last:
+                x = torch.relu(x)
+            outputs.append(x)
+        return outputs
+
+    def predict(self, x: torch.Tensor) -> torch.Tensor:
+        """The outputs (K, B, n_out) of all K nets for inputs x (K, B, n_in)."""
+        return self.activations(x)[-1]
+
+    def backward(self, activations: list[torch.Tensor], grad_output: torch.Tensor) -> None:
+        """FlatMLP.backward of every net at once: dL/dW and dL/db into `flat_grads`.
+
+        activations: `self.activations(x)`; grad_output: dL/dy of each net's own loss,
+        (K, B, n_out). Per layer: dL/dW = (dL/dy)^T h, dL/db = sum over B of dL/dy,
+        dL/dh = (dL/dy) W, dL/dz = dL/dh * ReLU'(z).
+        """
+        grad = grad_output
+        for index in reversed(range(len(self.weights))):
+            layer_input = activations[index]
+            torch.bmm(grad.transpose(1, 2), layer_input, out=self.weight_grads[index])
+            torch.sum(grad, dim=1, out=self.bias_grads[index])
+            if index > 0:
+                grad = torch.bmm(grad, self.weights[index])
+                grad.mul_(layer_input.sign())
+
+
+class StackedAdam:
+    """The `Adam`s of a StackedMLP's nets as one: their moments become rows of (K, P) tensors
+    and a step is the seven ops of `Adam.step` on the whole stack.
+
+    That needs one step count, learning rate, betas and eps for all K; when they differ (runs
+    resumed from different points, arms with other learning rates) `step` steps each Adam on
+    its own row instead, with the same result. Each Adam keeps working alone (its params,
+    grads and moments are views of its rows; state_dict, load_state_dict).
+    """
+
+    def __init__(self, optimizers: Sequence[Adam], stack: StackedMLP):
+        if len(optimizers) != len(stack):
+            raise ValueError(f"A StackedAdam needs one Adam per net: {len(optimizers)} for "
+                             f"{len(stack)} nets.")
+        self.optimizers = list(optimizers)
+        self.params, self.grads = stack.flat_params, stack.flat_grads
+        shape = self.params.shape
+        self.exp_avg, self.exp_avg_sq, self._denominator = (_rows(*shape) for _ in range(3))
+        for row, optimizer in enumerate(self.optimizers):
+            self.exp_avg[row].copy_(optimizer.exp_avg)
+            self.exp_avg_sq[row].copy_(optimizer.exp_avg_sq)
+            optimizer.params, optimizer.grads = self.params[row], self.grads[row]
+            optimizer.exp_avg, optimizer.exp_avg_sq = self.exp_avg[row], self.exp_avg_sq[row]
+            optimizer._denominator = self._denominator[row]
+
+    def step(self) -> None:
+        """One Adam step of every net with the gradients now in the stack's `grads`."""
+        settings = {(o.steps, o.lr, o.betas, o.eps) for o in self.optimizers}
+        if len(settings) > 1:
+            for optimizer in self.optimizers:
+                optimizer.step()
+            return
+        for optimizer in self.optimizers:
+            optimizer.steps += 1
+        first = self.optimizers[0]
+        _adam_update(self.params, self.grads, self.exp_avg, self.exp_avg_sq, self._denominator,
+                     first.steps, first.lr, first.betas, first.eps)

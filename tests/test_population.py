@@ -1,0 +1,135 @@
+"""Population training gives every run the files it gets trained alone, byte for byte."""
+
+from dataclasses import replace
+
+import pytest
+import torch
+
+from explore_kit import fastnets
+from explore_kit.config import AgentConfig, EnvConfig, quick
+from explore_kit.population import train_population
+from explore_kit.run_folder import RunFolder
+from explore_kit.train import train
+
+POLICIES = ("best.pt", "best_paper.pt", "last.pt")
+
+
+def tiny(episodes=4, **agent):
+    """A few short episodes (as tests/test_train.py): a batch fills and updates run, one
+    validation check and one target sync happen."""
+    config = quick()
+    return replace(config, episodes=episodes, eval_episodes=2, env=EnvConfig(max_steps=40),
+                   validation_every=3, validation_starts=1,
+                   agent=replace(config.agent, target_sync_episodes=2, **agent))
+
+
+def without_wall_time(path):
+    """A CSV's lines without their last column (wall_s), the one allowed to differ."""
+    return [line.rsplit(",", 1)[0] for line in path.read_text().splitlines()]
+
+
+def exact(rows):
+    """Log rows as text, all columns but wall_s: equal only if every bit is (NaN too)."""
+    return [{k: repr(v) for k, v in row.items() if k != "wall_s"} for row in rows]
+
+
+def assert_same_run_folders(alone, together):
+    """log.csv and validation.csv but wall_s, the policies byte for byte, config.json but the
+    folder's own path; no checkpoint left."""
+    for name in ("log.csv", "validation.csv"):
+        assert without_wall_time(alone / name) == without_wall_time(together / name), name
+    for name in POLICIES:
+        assert (alone / name).read_bytes() == (together / name).read_bytes(), name
+    config = (together / "config.json").read_text().replace(str(together), str(alone))
+    assert config == (alone / "config.json").read_text()
+    assert not (together / "checkpoint.pt").exists()
+
+
+def test_a_mixed_population_writes_what_each_run_writes_alone(tmp_path):
+    # Different episode lengths: runs end episodes on different ticks; seed 2 runs fewer
+    # episodes, so it leaves early and the stacks shrink.
+    runs = [("curiosity", 0, tmp_path / "pop" / "c0", None),
+            ("extrinsic", 1, tmp_path / "pop" / "e1", None),
+            ("curiosity", 2, tmp_path / "pop" / "c2", tiny(episodes=3))]
+    rows = train_population(tiny(), runs=runs)
+    for (reward, seed, folder, config), got in zip(runs, rows):
+        alone = train(config or tiny(), reward=reward, seed=seed, out_dir=tmp_path / "alone" / folder.name,
+                      progress=False)
+        assert exact(got) == exact(alone)
+        assert_same_run_folders(tmp_path / "alone" / folder.name, folder)
+
+
+def cut_after(monkeypatch, episodes):
+    """Ctrl-C right after the checkpoint of episode `episodes` - 1 is written."""
+    written = []
+    save = RunFolder.save_checkpoint
+
+    def save_then_stop(self, *args, **kwargs):
+        save(self, *args, **kwargs)
+        written.append(self.path)
+        if len(written) == episodes:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(RunFolder, "save_checkpoint", save_then_stop)
+
+
+def test_a_population_of_one_is_train_and_resumes_either_way(tmp_path, monkeypatch):
+    """K = 1 (and the mse loss, the other td_loss branch): the population's folder equals
+    train()'s; a run cut in train() goes on in a population and the other way round."""
+    config = tiny(loss="mse")
+    train(config, reward="curiosity", seed=5, out_dir=tmp_path / "alone", progress=False)
+    train_population(config, runs=[("curiosity", 5, tmp_path / "population")])
+    assert_same_run_folders(tmp_path / "alone", tmp_path / "population")
+
+    with monkeypatch.context() as patch:
+        cut_after(patch, 2)
+        with pytest.raises(KeyboardInterrupt):
+            train(config, reward="curiosity", seed=5, out_dir=tmp_path / "cut_alone", progress=False)
+        cut_after(patch, 2)
+        with pytest.raises(KeyboardInterrupt):
+            train_population(config, runs=[("curiosity", 5, tmp_path / "cut_in_population")])
+    rows = train_population(config, runs=[("curiosity", 5, tmp_path / "cut_alone")], resume=True)
+    assert [r["episode"] for r in rows[0]] == [2, 3]
+    train(config, reward="curiosity", seed=5, out_dir=tmp_path / "cut_in_population",
+          resume=True, progress=False)
+    for folder in ("cut_alone", "cut_in_population"):
+        assert_same_run_folders(tmp_path / "alone", tmp_path / folder)
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda c: replace(c, agent=replace(c.agent, batch_size=32)), "agent.batch_size"),
+    (lambda c: replace(c, env=replace(c.env, n_beams=100)), "n_beams"),
+    (lambda c: replace(c, curiosity=replace(c.curiosity, hidden_sizes=(32, 32))), "curiosity.hidden_sizes"),
+    (lambda c: replace(c, agent=replace(c.agent, backend="torch")), "backend 'torch'"),
+])
+def test_runs_that_cannot_share_a_stack_are_refused_before_training(tmp_path, change, words):
+    runs = [("curiosity", 0, tmp_path / "a", None), ("curiosity", 1, tmp_path / "b", change(tiny()))]
+    with pytest.raises(ValueError, match=words):
+        train_population(tiny(), runs=runs)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_stacked_ops_give_each_nets_own_bits():
+    """StackedMLP and StackedAdam against each FlatMLP's activations, backward and Adam."""
+    torch.set_num_threads(1)
+    torch.set_flush_denormal(True)
+    generator = torch.Generator().manual_seed(0)
+    nets = [fastnets.FlatMLP((201, 64, 64, 200)) for _ in range(3)]
+    for net in nets:
+        net.flat_params.normal_(0, 0.1, generator=generator)
+    alone = [fastnets.FlatMLP.copy_of(net) for net in nets]
+    adams = [fastnets.Adam(n.flat_params, n.flat_grads, 0.002) for n in alone]
+    stack = fastnets.StackedMLP(nets)
+    stacked_adam = fastnets.StackedAdam([fastnets.Adam(n.flat_params, n.flat_grads, 0.002)
+                                         for n in nets], stack)
+    for _ in range(3):
+        x = torch.rand(3, 64, 201, generator=generator)
+        grad = torch.randn(3, 64, 200, generator=generator)
+        stack.backward(stack.activations(x), grad)
+        stacked_adam.step()
+        for k, (net, adam) in enumerate(zip(alone, adams)):
+            net.backward(net.activations(x[k]), grad[k])
+            adam.step()
+    for net, own in zip(nets, alone):
+        assert torch.equal(net.flat_params, own.flat_params)
+        assert all(torch.equal(a, b) for a, b in zip(net.state_dict().values(), own.state_dict().values()))

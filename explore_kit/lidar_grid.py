@@ -14,9 +14,18 @@ beam that passes a wall corner that closely hits the face's extension in pybulle
 does here (`_MARGIN`); without this, about one beam in a thousand on the 0.05 m real maps
 passed a corner here and hit the next wall behind it.
 
-What is not reproduced: rounding. The hit points agree within 1e-6 cells on almost every
-beam and within one cell on every beam of the tests (tests/test_lidar_grid.py); they are not
-bit for bit the same, so runs that use this LiDAR log different numbers.
+What is not reproduced: Bullet's quantised bounding boxes, which can cut a face's extension
+short, so a beam that grazes a corner is flagged (`GridLidar.march`) and `scan_like_pybullet`
+recasts it with pybullet. Measured on 300 random free poses a map (60,000 beams): every
+other beam reads the same float32 range as `World.scan`; grazing beams were 8, 7, 5 and 208
+(map1, map2, real/depot, real/tb3_sandbox), of which 26 on tb3_sandbox differ, by up to 2.05
+cells, in the march alone (tests/test_lidar_grid.py checks one cell on every beam).
+
+Not used by the kit: it is not faster. `measure_grid_vs_pybullet` (9 interleaved rounds of
+200 scans, on a busy 2-core machine) gave grid / pybullet time per scan 1.06 on map1, 1.05
+on map2, 2.36 on real/depot (mostly open space: half the beams run the full 5 m, 100 cells
+of each axis) and 0.75 on real/tb3_sandbox. numpy pays per call and per crossing, pybullet's
+BVH per ray; World.scan stays with pybullet.
 """
 
 from __future__ import annotations

@@ -27,7 +27,7 @@ import math
 import numpy as np
 import torch
 
-from .config import EnvConfig
+from .config import EnvConfig, check_choice
 from .frontier import (UNKNOWN, ExplorationGrid, Footprint, frontier_cells, plan_to_frontier,
                        plan_to_point, plan_to_room, predict_poses)
 from .sim import FORWARD, LEFT, RIGHT, beam_angles_rad, beam_endpoints
@@ -365,7 +365,6 @@ BASELINES = {
 
 def make_baseline(name: str, config: EnvConfig | None = None) -> Policy:
     """A new baseline policy by its name (a key of `BASELINES`), for the env's `config`."""
-    if name not in BASELINES:
-        raise ValueError(f"Unknown baseline {name!r}: use one of {', '.join(map(repr, BASELINES))}.")
+    check_choice(name, tuple(BASELINES), "baseline")
     cls = BASELINES[name]
     return cls(config) if "config" in inspect.signature(cls).parameters else cls()

@@ -315,7 +315,7 @@ def write_report(out_dir, result: dict, outcomes: dict, policies: list[PolicySpe
     import matplotlib.pyplot as plt
 
     from .figures import coverage_curves, explored_bars
-    from .train import format_row
+    from .logs import format_row
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

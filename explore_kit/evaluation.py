@@ -257,7 +257,7 @@ def map_slug(map_name) -> str:
 def save_results(path: Path, results: list[EpisodeResult]) -> None:
     """Write episodes as `path` (.csv, one row each) and the coverage curves beside it (.npz,
     explored m² per step, (episodes, max_steps + 1))."""
-    from .train import CsvLog
+    from .logs import CsvLog
 
     path = Path(path)
     log = CsvLog(path, columns=RESULT_COLUMNS)
@@ -269,7 +269,7 @@ def save_results(path: Path, results: list[EpisodeResult]) -> None:
 
 def load_results(path: Path) -> tuple[list[dict], np.ndarray]:
     """The rows and curves (episodes, steps + 1) written by `save_results`."""
-    from .train import read_log
+    from .logs import read_log
 
     path = Path(path)
     with np.load(path.with_suffix(".npz")) as data:

@@ -49,6 +49,7 @@ from . import fastnets
 from .config import AgentConfig, check_choice
 
 LOSSES = ("huber", "mse")
+TARGETS = ("double", "dqn")   # AgentConfig.target: Eq. 7 (Double DQN) or Eq. 6 (DQN)
 
 
 # --- networks -----------------------------------------------------------------------------------
@@ -305,6 +306,7 @@ class DDQNAgent:
 
     def __init__(self, config: AgentConfig, obs_dim: int = 200, n_actions: int = 3, seed: int = 0):
         check_choice(config.loss, LOSSES, "AgentConfig.loss")
+        self.target_kind = check_choice(config.target, TARGETS, "AgentConfig.target")
         self.config, self.backend = config, fastnets.check_backend(config.backend)
         self.obs_dim, self.n_actions, self.gamma = int(obs_dim), int(n_actions), config.gamma
         generator = torch.Generator().manual_seed(seed)
@@ -332,7 +334,14 @@ class DDQNAgent:
     # learning
 
     def td_target(self, reward, next_obs, done) -> torch.Tensor:
-        """Eq. 7 with this agent's nets and gamma (see `double_dqn_target`); (B,) reward units."""
+        """The target Y that `update` regresses on, for both backends; (B,) reward units.
+
+        AgentConfig.target "double" (the default, the paper's): Eq. 7, `double_dqn_target`
+        (the online net picks the next action, the target net values it). "dqn": Eq. 6,
+        `dqn_target` (the target net does both), to compare the two on the robot.
+        """
+        if self.target_kind == "dqn":
+            return dqn_target(self.target, reward, next_obs, done, self.gamma)
         return double_dqn_target(self.online, self.target, reward, next_obs, done, self.gamma)
 
     def dqn_target(self, reward, next_obs, done) -> torch.Tensor:
@@ -342,8 +351,9 @@ class DDQNAgent:
     def update(self, batch: Batch) -> float:
         """One gradient step of the online net on a replay batch; returns the TD loss.
 
-        Minimises td_loss(Q(S_t, A_t; w), Y) with Y from Eq. 7 (config.loss: "huber", DQN's
-        error clipping, or "mse"). Only the online net changes.
+        Minimises td_loss(Q(S_t, A_t; w), Y) with Y from `td_target` (Eq. 7, or Eq. 6 with
+        AgentConfig.target "dqn"; config.loss: "huber", DQN's error clipping, or "mse"). Only
+        the online net changes.
         """
         target = self.td_target(batch.reward, batch.next_obs, batch.done)  # no graph: Y is fixed
         if self.backend == "fast":

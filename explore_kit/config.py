@@ -81,6 +81,10 @@ class AgentConfig:
     torch.optim.Adam: the code to read) or "fast" (explore_kit.fastnets: flat weights, a
     hand-written backward pass, faster per update). Same initial weights and the same numbers
     up to float32 rounding (explore_kit.fastnets); "fast" trained the reference run in results/."""
+    target: str = "double"
+    """The TD target of every update: "double" (Double DQN, Eq. 7, the paper's) or "dqn"
+    (DQN, Eq. 6: the target net both picks and values the next action; for comparison,
+    notebook 03). Both backends use it (DDQNAgent.td_target)."""
 
 
 @dataclass(frozen=True)

@@ -94,6 +94,37 @@ def test_agent_td_target_is_eq7_with_its_own_nets(backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+def test_agent_config_target_picks_eq6_or_eq7_for_the_update(backend):
+    """AgentConfig.target: "double" (the default) regresses on Eq. 7, "dqn" on Eq. 6, with
+    either backend; the update of a "dqn" agent is the update on the Eq. 6 target."""
+    assert AgentConfig().target == "double"
+    batch = random_batch(np.random.default_rng(0), batch_size=64)
+    agents = {kind: DDQNAgent(AgentConfig(backend=backend, target=kind), seed=3) for kind in ("double", "dqn")}
+    noise = torch.Generator().manual_seed(1)
+    offsets = [0.3 * torch.randn(p.shape, generator=noise) for p in agents["double"].target.parameters()]
+    for agent in agents.values():  # the same target net, different from the online net
+        with torch.no_grad():
+            for p, offset in zip(agent.target.parameters(), offsets):
+                p.add_(offset)
+    double, dqn = agents["double"], agents["dqn"]
+    y_eq7 = double_dqn_target(double.online, double.target, batch.reward, batch.next_obs, batch.done, GAMMA)
+    y_eq6 = dqn_target(dqn.target, batch.reward, batch.next_obs, batch.done, GAMMA)
+    assert torch.equal(double.td_target(batch.reward, batch.next_obs, batch.done), y_eq7)
+    assert torch.equal(dqn.td_target(batch.reward, batch.next_obs, batch.done), y_eq6)
+    assert not torch.equal(y_eq6, y_eq7)
+    # update() regresses on td_target: the first loss is the TD loss on that target.
+    for agent, y in ((double, y_eq7), (dqn, y_eq6)):
+        with torch.no_grad():
+            q = agent.online(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
+        assert agent.update(batch) == pytest.approx(float(td_loss(q, y, agent.config.loss)), rel=1e-5)
+
+
+def test_an_unknown_target_is_refused():
+    with pytest.raises(ValueError, match="AgentConfig.target 'triple'"):
+        DDQNAgent(AgentConfig(target="triple"))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_done_transitions_do_not_bootstrap(backend):
     agent = DDQNAgent(AgentConfig(backend=backend), seed=0)
     next_obs = torch.rand(4, 200, generator=torch.Generator().manual_seed(0))

@@ -87,9 +87,17 @@ def test_a_population_of_one_is_train_and_resumes_either_way(tmp_path, monkeypat
             train(config, reward="curiosity", seed=5, out_dir=tmp_path / "cut_alone", progress=False)
         cut_after(patch, 2)
         with pytest.raises(KeyboardInterrupt):
-            train_population(config, runs=[("curiosity", 5, tmp_path / "cut_in_population")])
-    rows = train_population(config, runs=[("curiosity", 5, tmp_path / "cut_alone")], resume=True)
+            train_population(config, runs=[("curiosity", 5, tmp_path / "cut_in_population"),
+                                           ("extrinsic", 7, None)])
+    for name in ("checkpoint.pt", "replay.npy"):  # the same state after 2 episodes
+        assert ((tmp_path / "cut_alone" / name).read_bytes()
+                == (tmp_path / "cut_in_population" / name).read_bytes()), name
+    # Beside a fresh run: it learns alone until its memory holds a batch, then both learn
+    # batched with different Adam step counts.
+    rows = train_population(config, runs=[("curiosity", 5, tmp_path / "cut_alone"),
+                                          ("extrinsic", 7, None)], resume=True)
     assert [r["episode"] for r in rows[0]] == [2, 3]
+    assert exact(rows[1]) == exact(train(config, reward="extrinsic", seed=7, progress=False))
     train(config, reward="curiosity", seed=5, out_dir=tmp_path / "cut_in_population",
           resume=True, progress=False)
     for folder in ("cut_alone", "cut_in_population"):

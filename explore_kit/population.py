@@ -139,12 +139,14 @@ class Member:
         self.epsilon = math.nan
 
     @property
-    def name(self) -> str:
-        return f"{self.spec.reward} seed {self.spec.seed}"
-
-    @property
     def done(self) -> bool:
+        """True once the run has trained all its episodes."""
         return self.episode >= self.config.episodes
+
+    def finish(self) -> None:
+        """As train() ends a run: last.pt, best.pt if no check picked one, no checkpoint."""
+        if self.folder is not None:
+            _finish(self.run, self.folder)
 
     def begin_episode(self) -> None:
         """Reset the env as run_episode does (the run's seed in episode 0 only)."""
@@ -195,8 +197,8 @@ class Member:
         self.history.append(row)
         self.episode += 1
         self.obs = None
-        if self.done and self.folder is not None:
-            _finish(self.run, self.folder)
+        if self.done:
+            self.finish()
         return row
 
     def _after_episode(self, row: dict) -> None:
@@ -262,7 +264,8 @@ class Population:
             models = [members[i].run.curiosity for i in self.curious]
             self.fm = fastnets.StackedMLP([c.model.layers for c in models])
             self.fm_adam = fastnets.StackedAdam([c.optimizer for c in models], self.fm)
-            self.fm_input = torch.zeros(len(models), 1, models[0].model.sizes[0])
+            # The model inputs of this tick's transitions, one row per curiosity member.
+            self.fm_input = np.zeros((len(models), 1, models[0].model.sizes[0]), np.float32)
         config = members[0].config
         k, b, n = len(members), config.agent.batch_size, config.env.n_beams
         self.batch = {"obs": np.zeros((k, b, n), np.float32), "action": np.zeros((k, b), np.int64),
@@ -302,10 +305,10 @@ class Population:
             return r_int
         model = self.members[self.curious[0]].run.curiosity.model
         next_obs = np.stack([steps[i][1] for i in self.curious])
-        for row, i in enumerate(self.curious):
-            self.fm_input[row, 0, :-1] = torch.from_numpy(self.members[i].obs)
+        for row, i in enumerate(self.curious):  # as Curiosity.intrinsic_reward fills its input
+            self.fm_input[row, 0, :-1] = self.members[i].obs
             self.fm_input[row, 0, -1] = steps[i][0] / (model.n_actions - 1)  # action_feature
-        pred = self.fm.predict(self.fm_input)[:, 0]
+        pred = self.fm.predict(torch.from_numpy(self.fm_input))[:, 0]
         error = self.members[self.curious[0]].config.curiosity.error
         for i, value in zip(self.curious, prediction_error(pred, torch.from_numpy(next_obs),
                                                            error).tolist()):
@@ -391,24 +394,24 @@ def train_population(config: TrainConfig | None = None, map="map1", runs=(), pro
     specs = [spec._replace(config=spec.config or config) for spec in specs]
     check_population(specs)
     set_torch_for_small_nets()
-    members, histories = [], {}
+    members = []  # a Member per run, None for a complete run that resume leaves alone
     try:
         for spec in specs:
-            if resume and _complete(spec, map):
-                histories[id(spec)] = []
-                continue
-            members.append(Member(spec, map, overwrite, resume))
-        rows = _run(Population(members), progress)
-        histories.update({id(m.spec): rows[m] for m in members})
+            member = None if resume and _complete(spec, map) else Member(spec, map, overwrite, resume)
+            members.append(member)
+            if member is not None and member.done:  # cut after its last checkpoint
+                member.finish()
+        _run(Population([m for m in members if m is not None and not m.done]), progress)
     except KeyboardInterrupt:
         for member in members:
-            if member.folder is not None and not member.done:
+            if member is not None and member.folder is not None and not member.done:
                 member.folder.print_resume_hint(member.episode)
         raise
     finally:
         for member in members:
-            member.close()
-    return [histories[id(spec)] for spec in specs]
+            if member is not None:
+                member.close()
+    return [member.history if member is not None else [] for member in members]
 
 
 def _complete(spec: PopulationRun, map_name) -> bool:
@@ -422,9 +425,9 @@ def _complete(spec: PopulationRun, map_name) -> bool:
     return True
 
 
-def _run(population: Population, progress) -> dict:
-    """Tick until every member has finished; returns {member: its rows}."""
-    members = list(population.members)
+def _run(population: Population, progress) -> None:
+    """Tick until every member has finished (each keeps its rows in `history`)."""
+    members = population.members
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -439,7 +442,6 @@ def _run(population: Population, progress) -> dict:
     finally:
         if bar is not None:
             bar.close()
-    return {m: m.history for m in members}
 
 
 # --- speed ------------------------------------------------------------------------------------

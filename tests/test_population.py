@@ -80,6 +80,10 @@ def test_a_population_of_one_is_train_and_resumes_either_way(tmp_path, monkeypat
     train(config, reward="curiosity", seed=5, out_dir=tmp_path / "alone", progress=False)
     train_population(config, runs=[("curiosity", 5, tmp_path / "population")])
     assert_same_run_folders(tmp_path / "alone", tmp_path / "population")
+    # A complete folder is left as it is by a population resumed.
+    assert train_population(config, runs=[("curiosity", 5, tmp_path / "population")],
+                            resume=True) == [[]]
+    assert_same_run_folders(tmp_path / "alone", tmp_path / "population")
 
     with monkeypatch.context() as patch:
         cut_after(patch, 2)

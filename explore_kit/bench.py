@@ -349,21 +349,38 @@ def _spread_list(spread):
 
 # --- the whole benchmark ----------------------------------------------------------------------
 
+class _Sections:
+    """Wall and CPU seconds of each part of the bench, for `bench_sections_s`."""
+
+    def __init__(self):
+        self.times, self.name, self.start = {}, None, None
+
+    def __call__(self, name: str) -> None:
+        now = (time.perf_counter(), time.process_time())
+        if self.name is not None:
+            self.times[self.name] = [round(now[0] - self.start[0], 2), round(now[1] - self.start[1], 2)]
+        self.name, self.start = name, now
+
+
 def run(quick: bool = False) -> dict:
     """Measure everything; `quick` uses fewer rounds and steps (for tests of the command)."""
     rounds = 2 if quick else 5
     results, notes = {}, {}
+    section = _Sections()
+    section("env_vs_ceiling")
 
     ratio = env_vs_ceiling(rounds, 200 if quick else 1000)
     _put(results, "env_steps_per_s", ratio["env"])
     _put(results, "engine_ceiling_steps_per_s", ratio["ceiling"])
     _put(results, "env_vs_ceiling", ratio["ratio"])
 
+    section("map_build")
     big = largest_real_map()
     _put(results, "map_build_s", map_build_s(big, rounds))
     results["map_build_map"] = big
 
-    training = training_rounds(rounds, 150 if quick else 600, 100 if quick else 300)
+    section("training")
+    training = training_rounds(rounds, 150 if quick else 500, 100 if quick else 300)
     _put(results, "train_steps_per_s_extrinsic", training["extrinsic"])
     _put(results, "train_steps_per_s_curiosity", training["curiosity"])
     if "sb3" in training:
@@ -373,12 +390,15 @@ def run(quick: bool = False) -> dict:
         notes["ours_vs_sb3"] = "stable-baselines3 is not installed (the bench extra)"
         results["sb3_dqn_steps_per_s"] = results["ours_vs_sb3"] = None
 
+    section("rerun")
     _put(results, "rerun_overhead_pct", rerun_overhead_rounds(rounds, 1 if quick else 4))
+    section("frontier")
     _put(results, "frontier_steps_per_s", frontier_rounds(1 if quick else 3))
+    section("population")
 
     population, why = _external("population", "measure_population_speed", k=6,
-                                reward="curiosity", seconds=1.0 if quick else 3.0,
-                                rounds=rounds)
+                                reward="curiosity", seconds=1.0 if quick else 2.5,
+                                rounds=2 if quick else 4)
     key = "population_steps_per_s_per_core"
     results[key] = results[f"{key}_spread"] = None
     results["population_vs_single_run"] = results["population_vs_single_run_spread"] = None
@@ -394,6 +414,7 @@ def run(quick: bool = False) -> dict:
     if why:
         notes[key] = why
 
+    section("lidar_grid")
     grid, why = _external("lidar_grid", "measure_grid_vs_pybullet", map_name="map2",
                           rounds=rounds, scans_per_round=50 if quick else 300)
     key = "lidar_grid_vs_pybullet"
@@ -406,6 +427,7 @@ def run(quick: bool = False) -> dict:
     if why:
         notes[key] = why
 
+    section("checkpoint")
     ckpt = checkpoint_overhead(episodes=10 if quick else 100, blocks=2 if quick else 5)
     results["checkpoint_overhead_pct"] = ckpt["pct"]
     results["checkpoint_overhead_pct_spread"] = _median_spread(ckpt["blocks_pct"])[1]
@@ -414,6 +436,8 @@ def run(quick: bool = False) -> dict:
     results["checkpoint_overhead_mean_steps"] = ckpt["mean_steps"]
     results["checkpoint_ms_per_call"] = ckpt["ms_per_call"]
     results["rounds"] = rounds
+    section(None)
+    results["bench_sections_s"] = section.times  # [wall, CPU] seconds of each part
     if notes:
         results["notes"] = notes
     return results
@@ -444,7 +468,7 @@ def format_table(results: dict) -> str:
     it is met; then the notes (why a measure is null)."""
     lines = [f"{'measure':34s} {'median':>10s} {'spread [min, max]':>18s}  target"]
     for key, value in results.items():
-        if key.endswith("_spread") or key in ("notes", "population", "lidar_grid"):
+        if key.endswith("_spread") or key in ("notes", "population", "lidar_grid", "bench_sections_s"):
             continue
         spread = results.get(f"{key}_spread")
         target = ""
@@ -456,6 +480,9 @@ def format_table(results: dict) -> str:
                 ok = {">=": value >= bound, "<": value < bound, "<=": value <= bound}[op]
                 target = f"{op} {bound}  {'ok' if ok else 'MISSED'}"
         lines.append(f"{key:34s} {_shown(value):>10s} {'' if spread is None else _shown(spread):>18s}  {target}")
+    if "bench_sections_s" in results:
+        lines.append("parts [wall s, CPU s]: " + ", ".join(
+            f"{name} {wall:.0f}/{cpu:.0f}" for name, (wall, cpu) in results["bench_sections_s"].items()))
     for key, why in results.get("notes", {}).items():
         lines.append(f"note: {key} is null: {why}")
     return "\n".join(lines)
@@ -467,9 +494,10 @@ def main(json_path: str | None = None, quick: bool = False) -> dict:
     from .runtime import set_torch_for_small_nets
 
     set_torch_for_small_nets()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     results = run(quick=quick)
     results["bench_wall_s"] = time.perf_counter() - start
+    results["bench_cpu_s"] = time.process_time() - cpu
     print(format_table(results))
     if json_path:
         from .reproduce import git_commit, package_versions

@@ -1,0 +1,202 @@
+"""Every exercise check of the notebooks can fail: fed trivial answers (the unchanged stub,
+`return 1`, a constant, a constant policy) it fails, fed the reference answer it passes.
+The checks live in explore_kit/exercises.py; the notebooks call them with their own data,
+these tests with small hand-made data of the same shape."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from explore_kit import exercises as ex
+from explore_kit import sim
+from explore_kit.config import EnvConfig
+from explore_kit.env import ExploreEnv
+from explore_kit.maps import load_map
+
+
+def stub(*args, **kwargs):
+    raise NotImplementedError("Exercise: your code here")
+
+
+def stub_none(*args, **kwargs):   # 04's stubs return None
+    return None
+
+
+def one(*args, **kwargs):
+    return 1
+
+
+def zero(*args, **kwargs):
+    return 0
+
+
+# --- the answers of the reference notebooks ----------------------------------------------------
+
+
+def ref_turn(wheel_speed_rad_s, wheel_radius_m, wheel_separation_m, control_period_s):
+    return math.degrees(wheel_radius_m * wheel_speed_rad_s / wheel_separation_m * control_period_s)
+
+
+def ref_reflex(obs):
+    return 1 if obs[80:120].min() < 0.15 else 0
+
+
+def ref_discounted_return(rewards, gamma):
+    return sum(gamma**k * r for k, r in enumerate(rewards))
+
+
+def make_ref_r_explore():
+    last_area = [0.0]
+
+    def r_explore(info):
+        if info["step"] == 1:
+            last_area[0] = 0.0
+        gain = info["coverage_m2"] - last_area[0]
+        last_area[0] = info["coverage_m2"]
+        return gain - (100.0 if info["collided"] else 0.0)
+    return r_explore
+
+
+def ref_target_gap(q_online_next, q_target_next):
+    q_online_next, q_target_next = np.asarray(q_online_next), np.asarray(q_target_next)
+    picked = q_target_next[np.arange(len(q_online_next)), q_online_next.argmax(axis=1)]
+    return q_target_next.max(axis=1) - picked
+
+
+def ref_mse(pred, target):
+    return float(np.mean((pred - target) ** 2))
+
+
+def ref_signed(pred, target):
+    return float(np.sum(pred - target) / len(target))
+
+
+# --- hand-made data ---------------------------------------------------------------------------
+
+
+def rows(values, key="steps", **extra):
+    return [{key: v, **extra} for v in values]
+
+
+def hand_env(drive):
+    env = ExploreEnv("map1")
+    obs, _ = env.reset(seed=0)
+    done = drive is None
+    while not done:
+        obs, _, terminated, truncated, _ = env.step(drive(obs))
+        done = terminated or truncated
+    return env
+
+
+TRAIN_RUNS = {  # two seeds per reward; steps and returns of a few training episodes
+    "curiosity": [[{"steps": 40, "return_extrinsic": -100.0}, {"steps": 400, "return_extrinsic": 0.0}],
+                  [{"steps": 120, "return_extrinsic": -100.0}, {"steps": 90, "return_extrinsic": -100.0}]],
+    "extrinsic": [[{"steps": 130, "return_extrinsic": -100.0}, {"steps": 60, "return_extrinsic": -100.0}],
+                  [{"steps": 400, "return_extrinsic": 0.0}, {"steps": 400, "return_extrinsic": 0.0}]],
+}
+TEST_RUNS = {"curiosity": [[{"steps": 400, "explored_m2": 20.0}, {"steps": 30, "explored_m2": 6.0}]],
+             "extrinsic": [[{"steps": 400, "explored_m2": 12.0}, {"steps": 200, "explored_m2": 18.0}]]}
+BASELINES = ("random", "spin", "reflex", "wall", "frontier")
+REPORT = {
+    "rows": [{"map": "real/tb3_sandbox", "policy": p, "explored_m2_mean": m}
+             for p, m in zip(BASELINES + ("curiosity",), (10.4, 12.5, 16.0, 16.6, 15.9, 14.0))],
+    "comparisons": [{"map": "real/tb3_sandbox", "a": "curiosity", "b": b, "diff_m2": d,
+                     "diff_ci_low": d - 2.5, "diff_ci_high": d + 2.5, "decided": abs(d) > 2.5}
+                    for b, d in (("wall", -2.0), ("reflex", -3.0), ("frontier", -1.9))],
+}
+VALIDATION = [{"episode": 9, "explored_m2_mean": 3.0}, {"episode": 19, "explored_m2_mean": 5.0},
+              {"episode": 29, "explored_m2_mean": 4.0}]
+RANDOM_MAP1_STEPS = 51.5
+GAMMA = 0.99
+EPISODE = [0.0] * 41 + [-100.0]
+
+
+def turn_context():
+    env_cfg = EnvConfig()
+    robot = sim.read_robot_spec(sim.robot_urdf_path(env_cfg.robot_urdf))
+    return robot, env_cfg, ex.measured_turn_deg(env_cfg.wheel_speed_rad_s)
+
+
+NEXT_OBS = torch.from_numpy(np.random.default_rng(3).uniform(0.3, 0.7, 200).astype(np.float32))
+PRED = torch.from_numpy(np.random.default_rng(4).uniform(0.0, 1.0, 200).astype(np.float32))
+HALVES = 0.2 * torch.where(torch.arange(200) < 100, 1.0, -1.0)
+ZIGZAG = 0.1 * torch.where(torch.arange(200) % 2 == 0, 1.0, -1.0)
+
+
+# (check, a function of an answer -> (passed, message), the reference answer, trivial answers)
+CASES = {
+    "00_1": (lambda a: ex.check_ex_00_1(a, "map1"), "map1", [None, 1, "map2"]),
+    "00_2": (lambda a: ex.check_ex_00_2(a, [5.0, 4.0, 2.0]), 2, [None, 0, 1, -1]),
+    "00_3": (lambda a: ex.check_ex_00_3(a, [100, 150, 40]), 2, [None, 0, 1]),
+    "01_1": (lambda f: ex.check_ex_01_1(f, *turn_context()), ref_turn, [stub, one, lambda *a: 8.46]),
+    "01_2": (lambda a: ex.check_ex_01_2(a, np.linspace(-math.pi / 2, math.pi / 2, 200)), 99, [None, 0, 1]),
+    "01_3": (lambda f: ex.check_ex_01_3(f, RANDOM_MAP1_STEPS), ref_reflex,
+             [stub, one, zero, lambda obs: 2]),
+    "01_4": (lambda drive: ex.check_ex_01_4(hand_env(drive)), ref_reflex, [None, one, zero]),
+    "02_1": (lambda f: ex.check_ex_02_1(f, EPISODE, GAMMA, GAMMA ** 41 * -100.0), ref_discounted_return,
+             [stub, one, zero, lambda r, g: sum(r)]),
+    "02_2": (lambda a: ex.check_ex_02_2(a, GAMMA), 68, [None, 1, 0, 100]),
+    "02_3": (lambda a: ex.check_ex_02_3(a, {("map1", "map start"): 60.0, ("map1", "random starts"): 45.5,
+                                            ("map2", "map start"): 70.0, ("map2", "random starts"): 40.0}),
+             {"map1": 14.5, "map2": 30.0}, [None, {"map1": None, "map2": None}, {"map1": 1, "map2": 1}]),
+    "02_4": (lambda f: ex.check_ex_02_4(f, ExploreEnv("map1")), make_ref_r_explore(),
+             [stub, one, zero, lambda info: -100.0 if info["collided"] else 0.0]),
+    "03_1": (ex.check_ex_03_1, (4.94, -0.01), [None, (None, None), (1, 1), (4.94, 4.94)]),
+    "03_2": (ex.check_ex_03_2, 3 / (2 * math.sqrt(math.pi)), [None, 1, 0, 0.5]),
+    "03_3": (lambda a: ex.check_ex_03_3(a, "dqn"), "dqn", [None, 1, "double"]),
+    "03_4": (ex.check_ex_03_4, ref_target_gap,
+             [stub, one, lambda a, b: np.zeros(len(a)), lambda a, b: np.max(b, 1) - np.max(a, 1)]),
+    "04_1": (lambda fs: ex.check_ex_04_1(*fs, PRED, NEXT_OBS), (ref_mse, ref_signed),
+             [(stub_none, stub_none), (stub, stub), (one, one), (ref_mse, lambda p, t: float(np.abs(p - t).mean()))]),
+    "04_2": (lambda a: ex.check_ex_04_2(a, NEXT_OBS), NEXT_OBS + HALVES,
+             [None, 1, torch.ones(200), NEXT_OBS.clone(), NEXT_OBS + ZIGZAG]),
+    "04_3": (lambda a: ex.check_ex_04_3(a, {200: [13.0, 14.1, 12.2], 800: [1.2, 1.0, 1.4], 5000: [0.9, 0.8, 1.0]}),
+             "shrinks", [None, 1, "grows"]),
+    "04_4": (lambda a: ex.check_ex_04_4(a, [0.020, 0.021, 0.019], [0.030, 0.031, 0.032]), "unseen_map1",
+             [None, 1, "map2", "not decided"]),
+    "05_1": (lambda a: ex.check_ex_05_1(a, TRAIN_RUNS), {"curiosity": 0.75, "extrinsic": 0.5},
+             [None, {"curiosity": None, "extrinsic": None}, {"curiosity": 1, "extrinsic": 1},
+              {"curiosity": 0, "extrinsic": 0}]),
+    "05_2": (lambda a: ex.check_ex_05_2(a, TRAIN_RUNS, 150), 2, [None, 1, 0]),
+    "05_3": (lambda a: ex.check_ex_05_3(a, "identical"), "identical", [None, 1, "different"]),
+    "05_4": (lambda a: ex.check_ex_05_4(a, VALIDATION), 19, [None, 1, 29]),
+    "06_1": (lambda a: ex.check_ex_06_1(a, {"best.pt": [1.0, 2.0], "best_paper.pt": [5.0, 6.0], "last.pt": [2.0, 3.0]}),
+             "best_paper.pt", [None, 1, "best.pt"]),
+    "06_2": (lambda a: ex.check_ex_06_2(a, TEST_RUNS),
+             float(np.corrcoef([400, 30, 400, 200], [20.0, 6.0, 12.0, 18.0])[0, 1]), [None, 1, 0]),
+    "06_3": (lambda a: ex.check_ex_06_3(a, REPORT, BASELINES), ("wall", False),
+             [None, (None, None), (1, 1), ("reflex", True), ("wall", True)]),
+}
+TRIVIAL = [(name, i) for name, (_, _, trivials) in CASES.items() for i in range(len(trivials))]
+
+
+def test_every_check_in_the_library_is_tested():
+    checks = {name[len("check_ex_"):] for name in dir(ex) if name.startswith("check_ex_")}
+    assert checks == set(CASES)
+    assert len(TRIVIAL) >= 2 * len(CASES)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_the_reference_answer_passes(name):
+    check, reference, _ = CASES[name]
+    passed, message = check(reference)
+    assert passed, f"{name}: the reference answer fails: {message}"
+
+
+@pytest.mark.parametrize("name,i", TRIVIAL, ids=[f"{n}-trivial{i}" for n, i in TRIVIAL])
+def test_a_trivial_answer_fails(name, i):
+    check, _, trivials = CASES[name]
+    passed, message = check(trivials[i])     # never raises, whatever the answer does
+    assert passed is False, f"{name}: the trivial answer {trivials[i]!r} passes: {message}"
+    assert message
+
+
+def test_the_scoreboard_counts_and_never_raises(capsys):
+    board = ex.Scoreboard("99", count=3)
+    assert board.check(1, ex.check_ex_02_2, 68, GAMMA) is True
+    assert board.check(2, ex.check_ex_02_1, stub, EPISODE, GAMMA, -1.0) is False
+    assert board.report() == (1, 3)
+    out = capsys.readouterr().out
+    assert "99: 1 of 3 exercises passed" in out and "its check cell has not run" in out

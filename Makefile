@@ -31,5 +31,9 @@ mutants: $(STAMP)          ## break the training protocol one line at a time; ev
 lab: $(STAMP)              ## JupyterLab on the notebooks
 	$(BIN)/jupyter lab notebooks/
 
+.PHONY: student
+student: $(STAMP)          ## the student edition of the notebooks (answers removed, checks kept) in runs/student/
+	$(BIN)/python scripts/student_edition.py --out runs/student
+
 clean:
 	rm -rf $(VENV) runs

@@ -10,10 +10,15 @@ forward and backward passes of all K Q-networks (and of all forward models), one
 `fastnets.StackedAdam` step updates them all.
 
 Same numbers, bit for bit: a run trained in a population writes the same log (all columns
-but wall_s), validation.csv and policies as the same run trained alone
-(tests/test_population.py). Every batched op was checked to give, row by row, the bits of the
-op the single run calls (torch.baddbmm / addmm, bmm / mm, sum, the elementwise Adam);
-acting stays per run because a batched 64 -> 3 layer on one input does not match `addmv`.
+but wall_s), validation.csv, policies and checkpoints as the same run trained alone
+(tests/test_population.py, one torch thread with denormals flushed, as train() sets). Every
+batched op gives, row by row, the bits of the op the single run calls: torch.baddbmm those
+of addmm (and of addmv for the forward model's single input), bmm those of mm, a sum over
+dim 1 that over dim 0, the Adam ops on a stack those on a row, each loss a mean per row.
+That is what this CPU's torch build does, not a promise of torch's; the test checks it on
+every machine. Acting stays per run: a batched 64 -> 3 layer on one input does not give
+addmv's bits (measured; torch takes another kernel for so small a product), and
+it costs little.
 
     rows = train_population(quick(), runs=[("curiosity", 0, "out/c0"), ("extrinsic", 1, "out/e1")])
 
@@ -468,6 +473,26 @@ class _SingleRun:
         return steps, time.perf_counter() - wall0, time.process_time() - cpu0
 
 
+class _EnvAlone:
+    """The env with uniformly random actions and no learning: the floor under every step."""
+
+    def __init__(self, config: TrainConfig, map_name, seed: int):
+        from .train import make_env
+
+        self.env, self.rng = make_env(map_name, config), np.random.default_rng(seed)
+        self.env.reset(seed=seed)
+
+    def steps(self, seconds: float) -> tuple[int, float, float]:
+        """Env steps for about `seconds`: (steps, wall [s], CPU [s])."""
+        steps, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
+        while time.perf_counter() - wall0 < seconds:
+            _, _, terminated, truncated, _ = self.env.step(int(self.rng.integers(3)))
+            if terminated or truncated:
+                self.env.reset()
+            steps += 1
+        return steps, time.perf_counter() - wall0, time.process_time() - cpu0
+
+
 def _population_steps(population: Population, seconds: float) -> tuple[int, float, float]:
     """Env steps of all members for about `seconds`: (steps, wall [s], CPU [s])."""
     steps, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
@@ -482,31 +507,35 @@ def measure_population_speed(k: int = 6, reward: str = "curiosity", seconds: flo
     """Env steps per second per core [1/s] of a population of `k` runs and of a single run,
     both learning every step (the paper preset, one torch thread, so one core each).
 
-    After a warm-up (both fill a batch and run), rounds A B A B ...: A a population round,
-    B a single-run round, each about `seconds` long. Returns the medians over rounds of the
-    population's and the single run's steps per second (wall time, and per CPU second, which
-    a busy machine disturbs less), the median ratio A/B of paired rounds with its spread
-    (min, max), and every round.
+    After a warm-up (both fill a batch and run), rounds A B C A B C ...: A a population
+    round, B a single-run round, C the env alone (random actions, no learning: the ceiling
+    of any training loop), each about `seconds` long. Returns the medians over rounds of
+    the three speeds (wall time, and per CPU second of this process, which a busy machine
+    disturbs less), the median ratio A/B of paired rounds with its spread (min, max), and
+    every round's speeds.
     """
     config = paper()
     set_torch_for_small_nets()
     population = Population([Member(PopulationRun(reward, seed, None, config), map, False, False)
                              for seed in range(k)])
     single = _SingleRun(config, map, reward, 100)
+    env_alone = _EnvAlone(config, map, 200)
     try:
         warm = config.agent.batch_size + 20
         for _ in range(warm):  # fill a batch, then a few updates
             population.tick()
         while len(single.run.buffer) < warm:
             single.steps(0.05)
-        a_rounds, b_rounds = [], []
+        a_rounds, b_rounds, c_rounds = [], [], []
         for _ in range(rounds):
             a_rounds.append(_population_steps(population, seconds))
             b_rounds.append(single.steps(seconds))
+            c_rounds.append(env_alone.steps(seconds))
     finally:
         for member in population.members:
             member.close()
         single.run.close()
+        env_alone.env.close()
     wall = lambda rounds_: [s / w for s, w, _ in rounds_]
     cpu = lambda rounds_: [s / c for s, _, c in rounds_]
     ratios = [a / b for a, b in zip(wall(a_rounds), wall(b_rounds))]
@@ -514,7 +543,10 @@ def measure_population_speed(k: int = 6, reward: str = "curiosity", seconds: flo
             "single_run_steps_per_s": statistics.median(wall(b_rounds)),
             "population_steps_per_cpu_s": statistics.median(cpu(a_rounds)),
             "single_run_steps_per_cpu_s": statistics.median(cpu(b_rounds)),
+            "env_alone_steps_per_s": statistics.median(wall(c_rounds)),
+            "env_alone_steps_per_cpu_s": statistics.median(cpu(c_rounds)),
             "ratio_median": statistics.median(ratios),
             "ratio_spread": (min(ratios), max(ratios)),
             "k": k, "reward": reward, "seconds_per_round": seconds, "rounds": rounds,
-            "population_rounds": wall(a_rounds), "single_rounds": wall(b_rounds)}
+            "population_rounds": wall(a_rounds), "single_rounds": wall(b_rounds),
+            "env_alone_rounds": wall(c_rounds)}

@@ -145,3 +145,13 @@ def test_stacked_ops_give_each_nets_own_bits():
     for net, own in zip(nets, alone):
         assert torch.equal(net.flat_params, own.flat_params)
         assert all(torch.equal(a, b) for a, b in zip(net.state_dict().values(), own.state_dict().values()))
+
+
+def test_measure_population_speed_reports_every_figure():
+    from explore_kit.population import measure_population_speed
+
+    speeds = measure_population_speed(k=2, reward="curiosity", seconds=0.1, rounds=1)
+    for key in ("population_steps_per_s_per_core", "single_run_steps_per_s",
+                "env_alone_steps_per_s", "ratio_median"):
+        assert speeds[key] > 0, key
+    assert speeds["k"] == 2 and len(speeds["population_rounds"]) == 1

@@ -138,7 +138,8 @@ def _run_ray(tasks, fn, address, jobs) -> list:
     if started:
         try:
             if address is None:
-                ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False,
+                # "local": a new Ray of our own, even where another one runs on this machine.
+                ray.init(address="local", num_cpus=jobs, include_dashboard=False, log_to_driver=False,
                          object_store_memory=RAY_OBJECT_STORE_BYTES, configure_logging=False)
             else:
                 ray.init(address=address, log_to_driver=False, configure_logging=False)

@@ -348,7 +348,7 @@ def library_targets(q_online, q_target, reward, gamma, done=0.0):
 
 
 @exercise_check
-def check_ex_03_1(answer, q_online=(5.0, 2.0, 4.0), q_target=(1.0, 6.0, 3.0), reward=-1.0, gamma=0.99):
+def check_ex_03_3(answer, q_online=(5.0, 2.0, 4.0), q_target=(1.0, 6.0, 3.0), reward=-1.0, gamma=0.99):
     """(Y_DQN, Y_DDQN) by hand against the library."""
     if answer is None or None in answer:
         return False, NOT_DONE
@@ -367,7 +367,7 @@ def expected_max_of_normals(k: int, draws: int = 400_000, seed: int = 1) -> floa
 
 
 @exercise_check
-def check_ex_03_2(answer, tolerance: float = 0.05):
+def check_ex_03_1(answer, tolerance: float = 0.05):
     """The predicted bias E[max of 3 N(0, 1)] in units of sigma."""
     if answer is None:
         return False, NOT_DONE
@@ -380,7 +380,7 @@ def check_ex_03_2(answer, tolerance: float = 0.05):
 
 
 @exercise_check
-def check_ex_03_3(answer, measured: str):
+def check_ex_03_2(answer, measured: str):
     """The prediction "dqn", "double" or "not decided" against the experiment's verdict."""
     if answer is None:
         return False, NOT_DONE

@@ -52,9 +52,9 @@ class PolicySpec:
 def check_policy_file(path, config: EnvConfig) -> None:
     """ValueError in one sentence if `path` holds no Q-network of this env's sizes (one input
     per beam, 3 actions) with finite weights (`agent.load_policy` checks)."""
-    from .agent import load_policy
+    from .memory import load_q_policy
 
-    load_policy(path, n_inputs=config.n_beams)
+    load_q_policy(path, n_beams=config.n_beams)  # one scan, or k stacked (TrainConfig.memory)
 
 
 def _runs_by_reward(folder: Path, file_name: str) -> dict[str, list[str]]:
@@ -115,12 +115,12 @@ def expand_policies(specs, config: EnvConfig | None = None, file_name: str = "be
 
 
 def _make_policy(spec: PolicySpec, file_index: int, config: EnvConfig):
-    from .agent import load_policy
-    from .baselines import QPolicy, make_baseline
+    from .baselines import make_baseline
+    from .memory import load_q_policy
 
     if spec.baseline is not None:
         return make_baseline(spec.baseline, config)
-    return QPolicy(load_policy(spec.files[file_index], n_inputs=config.n_beams), name=spec.label)
+    return load_q_policy(spec.files[file_index], n_beams=config.n_beams, name=spec.label)
 
 
 def _run_chunk(task):

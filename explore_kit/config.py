@@ -102,6 +102,33 @@ class CuriosityConfig:
     error: str = "mse"
     """Eq. 9's error: "mse" (mean squared error, as Pathak et al.) or "signed" (Eq. 9 as
     printed: the mean of signed differences, which cancel)."""
+    # --- beyond the paper (issue 9, the curiosity study); the defaults are the paper's form ---
+    module: str = "forward"
+    """Which curiosity pays the intrinsic reward (not in the paper): "forward" (the paper's
+    forward model on the scan, explore_kit.curiosity), "rnd" (random network distillation,
+    Burda et al. 2019, explore_kit.rnd) or "icm" (the whole Intrinsic Curiosity Module of
+    Pathak et al. 2017 with its inverse model and learned features, explore_kit.icm)."""
+    normalize: str = "none"
+    """How the intrinsic reward is normalised before scaling (not in the paper): "none" (the
+    paper: r_int as the module measures it), "std" (divided by a running standard deviation
+    of the discounted intrinsic return, as Burda et al. 2019) or "centred" (its running mean
+    subtracted first, so a familiar transition pays less than zero and the reward stops
+    being a survival bonus). explore_kit.rewards.IntrinsicNormalizer."""
+    relabel: bool = False
+    """False (the paper, as the kit always did): the stored reward r_ext + scale * r_int is
+    computed once, when the transition is collected, and never refreshed. True: the replay
+    memory stores the rest of the reward and the intrinsic part is recomputed by the current
+    module for every sampled batch (not in the paper)."""
+    feature_size: int = 64
+    """Output width of RND's target and predictor and of ICM's learned features (not in the
+    paper; Pathak et al. 2017 use 288 features of 42 x 42 images)."""
+    icm_beta: float = 0.2
+    """ICM's weight of the forward loss against the inverse loss, (1 - beta) L_I + beta L_F:
+    beta = 0.2 of Pathak et al. 2017 (Sec. 2.2, Eq. 7; Sec. 3)."""
+    coverage_scale: float = 1.0
+    """Weight of the coverage reward, the explored m² gained by a step, for the rewards
+    "coverage" and "curiosity+coverage" (not in the paper; Chaplot et al. 2020 pay the
+    gained area)."""
 
 
 @dataclass(frozen=True)
@@ -128,6 +155,10 @@ class TrainConfig:
     """Start every training and test episode at a random free pose drawn from the run's seed,
     not at the map's `start` (not in the paper: with one start, deterministic physics and a
     greedy policy, every test episode would be the same episode)."""
+    memory: int = 1
+    """Observation memory [scans]: the Q-network sees the last `memory` scans stacked, oldest
+    first, memory x n_beams inputs (the first scan of an episode repeated to fill the stack).
+    1 is the paper's single scan; more is not in the paper (explore_kit.memory)."""
     env: EnvConfig = field(default_factory=EnvConfig)
     agent: AgentConfig = field(default_factory=AgentConfig)
     curiosity: CuriosityConfig = field(default_factory=CuriosityConfig)

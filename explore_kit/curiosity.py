@@ -26,6 +26,8 @@ from .agent import adam, mlp, read_checkpoint
 from .config import CuriosityConfig, check_choice
 
 ERRORS = ("mse", "signed")
+MODULES = ("forward", "rnd", "icm")
+"""CuriosityConfig.module: this forward model, `explore_kit.rnd.RND`, `explore_kit.icm.ICM`."""
 
 
 def action_feature(action, n_actions: int = 3) -> torch.Tensor:
@@ -126,6 +128,14 @@ class Curiosity:
         return float(prediction_error(pred, torch.as_tensor(next_obs, dtype=torch.float32),
                                       self.config.error))
 
+    def intrinsic_rewards(self, obs, action, next_obs) -> torch.Tensor:
+        """`intrinsic_reward` of a batch at once, (B,), without learning: the rewards of
+        sampled transitions recomputed by the model as it is now (CuriosityConfig.relabel).
+        obs, next_obs: (B, obs_dim) scans; action: (B,) indices."""
+        pred = self.model.predict(self.model.inputs(obs, action))
+        return prediction_error(pred, torch.as_tensor(next_obs, dtype=torch.float32),
+                                self.config.error)
+
     def update(self, batch) -> float:
         """One Adam step on the mean squared error of the predicted next scans; returns it.
 
@@ -159,6 +169,11 @@ class Curiosity:
 
     def load_state_dict(self, state: dict, source: str = "the state dict") -> None:
         """Restore `state_dict()`; ValueError naming `source` if it does not fit this model."""
+        other = state.get("module") if isinstance(state, dict) else None
+        if other not in (None, "forward"):  # RND and ICM name their module; this one never did
+            raise ValueError(f"{source} holds the state of the {other!r} curiosity module, not "
+                             f"of the paper's forward model: train with the same "
+                             f"CuriosityConfig.module as the run that wrote it.")
         expected = {key: tuple(value.shape) for key, value in self.model.state_dict().items()}
         model = state.get("model") if isinstance(state, dict) else None
         found = ({key: tuple(getattr(value, "shape", ())) for key, value in model.items()}
@@ -178,3 +193,20 @@ class Curiosity:
     def load(self, path) -> None:
         """Restore a file written by `save`; FileNotFoundError or ValueError naming the file."""
         self.load_state_dict(read_checkpoint(path), f"Checkpoint {path}")
+
+
+def make_curiosity(config: CuriosityConfig, obs_dim: int = 200, seed: int = 0,
+                   n_actions: int = 3, backend: str = "fast"):
+    """The curiosity module CuriosityConfig.module names: `Curiosity` (the paper's forward
+    model, on `backend`), `rnd.RND` or `icm.ICM` (plain autograd, whatever the backend).
+    All three have intrinsic_reward, intrinsic_rewards, update, state_dict, load_state_dict."""
+    module = check_choice(config.module, MODULES, "curiosity module")
+    if module == "forward":
+        return Curiosity(config, obs_dim=obs_dim, seed=seed, n_actions=n_actions, backend=backend)
+    if module == "rnd":
+        from .rnd import RND
+
+        return RND(config, obs_dim=obs_dim, seed=seed, n_actions=n_actions)
+    from .icm import ICM
+
+    return ICM(config, obs_dim=obs_dim, seed=seed, n_actions=n_actions)

@@ -77,11 +77,10 @@ def _done(path: Path) -> bool:
 def evaluate_run(folder, config: TrainConfig, maps=TEST_MAPS) -> None:
     """Test both selected policies of a finished run from every start of each map's fixed
     set (the first config.eval_episodes poses); files already written are kept."""
-    from .agent import load_policy
-    from .baselines import QPolicy
+    from .memory import load_q_policy
 
     for selection, name in SELECTION_FILES.items():
-        policy = QPolicy(load_policy(Path(folder) / name, n_inputs=config.env.n_beams), name=selection)
+        policy = load_q_policy(Path(folder) / name, n_beams=config.env.n_beams, name=selection)
         for map_name in maps:
             path = selection_results_file(folder, selection, map_name)
             if _done(path):

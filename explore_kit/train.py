@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .agent import DDQNAgent, QNetwork, ReplayBuffer, load_policy
+from .agent import DDQNAgent, QNetwork, ReplayBuffer, load_policy  # noqa: F401 (notebooks)
 from .config import AgentConfig, TrainConfig, check_choice, paper
-from .curiosity import Curiosity
+from .curiosity import Curiosity, make_curiosity
 from .env import ExploreEnv
 from .logs import CsvLog, format_row, read_log  # noqa: F401 (read_log, format_row: for notebooks)
 from .run_folder import (BEST_FILE, BEST_PAPER_FILE, CHECKPOINT_FILE, LAST_FILE,  # noqa: F401
@@ -28,6 +28,11 @@ from .run_folder import (BEST_FILE, BEST_PAPER_FILE, CHECKPOINT_FILE, LAST_FILE,
 from .runtime import set_torch_for_small_nets
 
 REWARDS = ("extrinsic", "curiosity")
+"""The paper's two rewards: Eq. 8 alone, and Eq. 8 + scale * Eq. 9 (reproduce trains both)."""
+STUDY_REWARDS = ("coverage", "curiosity+coverage")
+"""Beyond the paper (issue 9): Eq. 8 + coverage_scale * the explored m² the step gained, and
+the same plus scale * r_int ("curiosity+coverage"). `train` takes them; reproduce does not."""
+ALL_REWARDS = REWARDS + STUDY_REWARDS
 EVAL_COLUMNS = ("episode", "steps", "return_extrinsic", "collided", "coverage", "coverage_m2", "wall_s")
 SELECTIONS = ("validation", "paper")
 
@@ -44,9 +49,54 @@ def epsilon_at(episode: int, config: AgentConfig) -> float:
     return config.epsilon_start + progress * (config.epsilon_end - config.epsilon_start)
 
 
-def check_reward(reward: str) -> str:
-    """The reward setting, or a ValueError naming the allowed ones."""
-    return check_choice(reward, REWARDS, "reward")
+def check_reward(reward: str, allowed=REWARDS) -> str:
+    """The reward setting, or a ValueError naming the allowed ones (by default the paper's
+    two, which population training takes; `train` allows ALL_REWARDS)."""
+    return check_choice(reward, allowed, "reward")
+
+
+def uses_curiosity(reward: str) -> bool:
+    """Whether the reward has an intrinsic part (a curiosity module)."""
+    return reward in ("curiosity", "curiosity+coverage")
+
+
+def uses_coverage(reward: str) -> bool:
+    """Whether the reward pays the explored m² each step gains."""
+    return reward in ("coverage", "curiosity+coverage")
+
+
+def beyond_paper(config: TrainConfig, reward: str) -> list[str]:
+    """The options of a run that are not the paper's form (issue 9), e.g. ["reward 'coverage'",
+    "curiosity.module 'rnd'"]; empty for every run the kit trained before. Population
+    training does not implement them and can refuse a run for which this is not empty."""
+    from .config import CuriosityConfig
+
+    found = [f"reward {reward!r}"] if reward not in REWARDS else []
+    default = CuriosityConfig()
+    for name in ("module", "normalize", "relabel"):
+        value = getattr(config.curiosity, name)
+        if value != getattr(default, name):
+            found.append(f"curiosity.{name} {value!r}")
+    if config.memory != 1:
+        found.append(f"memory {config.memory!r}")
+    return found
+
+
+def check_options(config: TrainConfig, reward: str) -> None:
+    """ValueError in one sentence for an unknown reward, curiosity module or normalisation, a
+    memory length below 1, or a scale that is not positive."""
+    from .curiosity import MODULES
+    from .memory import check_memory
+    from .rewards import NORMALIZATIONS
+
+    check_reward(reward, ALL_REWARDS)
+    check_choice(config.curiosity.module, MODULES, "curiosity module")
+    check_choice(config.curiosity.normalize, NORMALIZATIONS, "intrinsic reward normalisation")
+    check_memory(config.memory)
+    for name in ("scale", "coverage_scale"):
+        value = getattr(config.curiosity, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"CuriosityConfig.{name} must be a positive number, got {value!r}.")
 
 
 def make_env(map_name, config: TrainConfig) -> ExploreEnv:
@@ -134,23 +184,60 @@ class Learner:
     Stores (S_t, A_t, R_t, S_t+1, done) in the replay memory with R_t = R_ext + scale * R_int
     (curiosity) or R_ext (extrinsic), then, once the memory holds a batch, takes one Double DQN
     step and, with curiosity, one forward-model step on the same batch.
+
+    Beyond the paper (all off by default; issue 9): `normalizer` (rewards.IntrinsicNormalizer)
+    replaces R_int by its normalised value; `coverage_env` (a memory.StudyEnv) adds
+    coverage_scale * the m² the step gained; `relabel` stores R_t without the intrinsic part
+    and adds scale * R_int recomputed by the current module to every sampled batch; `n_beams`
+    (observation memory) gives the curiosity module only the newest scan of a stack.
+    The returned r_int (logged) is always the module's raw reward.
     """
 
     def __init__(self, agent: DDQNAgent, buffer: ReplayBuffer, curiosity: Curiosity | None,
-                 scale: float, batch_size: int):
+                 scale: float, batch_size: int, *, normalizer=None, relabel: bool = False,
+                 coverage_env=None, coverage_scale: float = 0.0, n_beams: int | None = None):
         self.agent, self.buffer, self.curiosity = agent, buffer, curiosity
         self.scale, self.batch_size = scale, batch_size
+        self.normalizer, self.relabel = normalizer, relabel
+        self.coverage_env, self.coverage_scale, self.n_beams = coverage_env, coverage_scale, n_beams
+        self.study = normalizer is not None or relabel or coverage_env is not None
+
+    def _scan(self, obs):
+        """The newest scan of an observation (all of it without observation memory)."""
+        return obs if self.n_beams is None else obs[..., -self.n_beams:]
+
+    def _stored_reward(self, reward: float, r_int: float) -> float:
+        """R_t as stored with the options beyond the paper (see the class docstring)."""
+        total = reward
+        if self.coverage_env is not None:
+            total = total + self.coverage_scale * self.coverage_env.gain_m2
+        if self.curiosity is not None and self.relabel:
+            if self.normalizer is not None:
+                self.normalizer.observe(r_int)  # counted once, when collected
+        elif self.curiosity is not None:
+            normalized = r_int if self.normalizer is None else self.normalizer(r_int)
+            total = total + self.scale * normalized
+        return total
 
     def __call__(self, obs, action, reward, next_obs, terminated):
         r_int = math.nan
         total = reward
         if self.curiosity is not None:
-            r_int = self.curiosity.intrinsic_reward(obs, action, next_obs)
+            r_int = self.curiosity.intrinsic_reward(self._scan(obs), action, self._scan(next_obs))
             total = reward + self.scale * r_int
+        if self.study:
+            total = self._stored_reward(reward, r_int)
         self.buffer.add(obs, action, total, next_obs, terminated)
         if len(self.buffer) < self.batch_size:
             return r_int, None, None
         batch = self.buffer.sample(self.batch_size)
+        if self.relabel and self.curiosity is not None:
+            from .rewards import batch_normalize
+
+            fresh = self.curiosity.intrinsic_rewards(self._scan(batch.obs), batch.action,
+                                                     self._scan(batch.next_obs))
+            batch = batch._replace(reward=batch.reward + self.scale * batch_normalize(
+                self.normalizer, fresh))
         loss_q = self.agent.update(batch)
         loss_f = self.curiosity.update(batch) if self.curiosity is not None else None
         return r_int, loss_q, loss_f
@@ -174,7 +261,7 @@ class Validator:
     def __init__(self, map_name, config: TrainConfig):
         from .evaluation import load_start_set
 
-        self.every = config.validation_every
+        self.every, self.n_beams = config.validation_every, config.env.n_beams
         self.starts = load_start_set(map_name, "validation", config.env)[: config.validation_starts]
         self.env = ExploreEnv(map_name, config.env)
 
@@ -186,9 +273,11 @@ class Validator:
         """Mean explored area [m²], mean steps and collisions of the greedy policy."""
         from .baselines import QPolicy
         from .evaluation import run_test_episode
+        from .memory import q_policy
 
         start = time.perf_counter()
-        policy = QPolicy(agent.online)
+        policy = QPolicy(agent.online) if agent.obs_dim == self.n_beams else q_policy(
+            agent.online, self.n_beams)  # a Q-network of stacked scans (TrainConfig.memory)
         rows = [run_test_episode(self.env, policy, pose).row for pose in self.starts]
         return {"episode": episode,
                 "explored_m2_mean": float(np.mean([r["explored_m2"] for r in rows])),
@@ -237,16 +326,35 @@ class Run:
     """Everything one training run changes: env, agent, curiosity, replay memory, RNGs."""
 
     def __init__(self, config: TrainConfig, map_name, reward: str, seed: int):
+        check_options(config, reward)
         torch.manual_seed(seed)
-        self.env = make_env(map_name, config)
-        self.agent = DDQNAgent(config.agent, obs_dim=config.env.n_beams, n_actions=3, seed=seed)
-        self.curiosity = (Curiosity(config.curiosity, obs_dim=config.env.n_beams, seed=seed + 10_000,
-                                    backend=config.agent.backend)
-                          if reward == "curiosity" else None)
+        n_beams, cur = config.env.n_beams, config.curiosity
+        plain = config.memory == 1 and not uses_coverage(reward)
+        if plain:  # the paper's env
+            self.env = make_env(map_name, config)
+        else:  # stacked scans and the m² each step gains (explore_kit.memory)
+            from .memory import StudyEnv
+
+            self.env = StudyEnv(map_name, replace(config.env, random_start=config.random_start),
+                                memory=config.memory)
+        obs_dim = config.memory * n_beams
+        self.agent = DDQNAgent(config.agent, obs_dim=obs_dim, n_actions=3, seed=seed)
+        self.curiosity = (make_curiosity(cur, obs_dim=n_beams, seed=seed + 10_000,
+                                         backend=config.agent.backend)
+                          if uses_curiosity(reward) else None)
+        self.normalizer = None
+        if self.curiosity is not None and cur.normalize != "none":
+            from .rewards import IntrinsicNormalizer
+
+            self.normalizer = IntrinsicNormalizer(cur.normalize, config.agent.gamma)
         self.rng = np.random.default_rng(seed)  # epsilon-greedy and replay sampling
-        self.buffer = ReplayBuffer(config.agent.buffer_size, config.env.n_beams, self.rng)
-        self.learner = Learner(self.agent, self.buffer, self.curiosity, config.curiosity.scale,
-                               config.agent.batch_size)
+        self.buffer = ReplayBuffer(config.agent.buffer_size, obs_dim, self.rng)
+        self.learner = Learner(self.agent, self.buffer, self.curiosity, cur.scale,
+                               config.agent.batch_size, normalizer=self.normalizer,
+                               relabel=cur.relabel,
+                               coverage_env=None if plain or not uses_coverage(reward) else self.env,
+                               coverage_scale=cur.coverage_scale,
+                               n_beams=None if config.memory == 1 else n_beams)
         self.selection = Selection()
 
     def state(self, next_episode: int) -> dict:
@@ -257,7 +365,8 @@ class Run:
                 "rng": json.dumps(self.rng.bit_generator.state),
                 "env_rng": json.dumps(self.env.np_random.bit_generator.state),
                 "torch_rng": torch.get_rng_state(),
-                "selection": self.selection.state()}
+                "selection": self.selection.state(),
+                **({"normalizer": self.normalizer.state_dict()} if self.normalizer else {})}
 
     def restore(self, state: dict) -> int:
         """Load a `state()` back; returns the next episode."""
@@ -268,6 +377,8 @@ class Run:
         self.env.np_random.bit_generator.state = json.loads(state["env_rng"])
         torch.set_rng_state(state["torch_rng"])
         self.selection.load(state["selection"])
+        if self.normalizer is not None:
+            self.normalizer.load_state_dict(state.get("normalizer"), "The checkpoint's normaliser")
         return int(state["episode"])
 
     def close(self) -> None:
@@ -280,7 +391,9 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
     """Train Double DQN on `map` (Map-1) for config.episodes episodes (Sec. IV-A); returns the
     log rows of the episodes this call ran.
 
-    reward: "extrinsic" (Eq. 8 alone) or "curiosity" (Eq. 8 + scale * Eq. 9).
+    reward: "extrinsic" (Eq. 8 alone) or "curiosity" (Eq. 8 + scale * Eq. 9), the paper's; or
+    "coverage" / "curiosity+coverage" (STUDY_REWARDS). config.curiosity.module picks the
+    curiosity, config.memory the scans the Q-network sees (`check_options`).
     out_dir: the run folder, a path or a `run_folder.RunFolder` (None: nothing written,
     nothing validated). It gets log.csv, validation.csv, config.json, best.pt (config.selection
     "validation": the greedy policy that explored the most on the validation starts;
@@ -294,7 +407,7 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
     Sets torch to one thread with denormals flushed (`runtime.set_torch_for_small_nets`).
     """
     config = config if config is not None else paper()
-    check_reward(reward)
+    check_options(config, reward)
     check_selection(config)
     if config.episodes <= 0:
         raise ValueError(f"episodes must be at least 1, got {config.episodes}.")
@@ -423,7 +536,7 @@ def evaluate(policy, map="map2", episodes: int | None = None, seed: int = 0, rec
     config.eval_episodes. seed: the policy's own randomness, seed + i in episode i (only a
     random policy has any). Returns the log rows and, with `out_dir`, writes out_dir/test.csv.
     """
-    from .baselines import Policy, QPolicy
+    from .baselines import Policy
     from .evaluation import load_start_set
 
     config = config if config is not None else paper()
@@ -434,8 +547,10 @@ def evaluate(policy, map="map2", episodes: int | None = None, seed: int = 0, rec
                          f"set of {map}), got {episodes}.")
     set_torch_for_small_nets()
     if not isinstance(policy, Policy):
-        policy = QPolicy(policy if isinstance(policy, QNetwork)
-                         else load_policy(policy, n_inputs=config.env.n_beams))
+        from .memory import load_q_policy, q_policy
+
+        policy = (q_policy(policy, config.env.n_beams) if isinstance(policy, QNetwork)
+                  else load_q_policy(policy, n_beams=config.env.n_beams))
     env = ExploreEnv(map, config.env)
     if recorder is not None:
         recorder.log_map(env.map, root=root)

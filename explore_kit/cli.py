@@ -175,6 +175,30 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+REWARD_CHOICES = ("extrinsic", "curiosity", "coverage", "curiosity+coverage")  # train.ALL_REWARDS
+STUDY_ARMS = ("extrinsic", "curiosity", "curiosity-normalised", "rnd", "icm", "coverage")  # study.ARMS
+
+
+def _cmd_study(args) -> int:
+    """Six arms x N seeds on Map-1, scales swept on Map-1's validation starts, tested on Map-2
+    and the real maps (explore_kit.study)."""
+    from .study import QUICK_SEEDS, QUICK_SWEEP_SEEDS, QUICK_SWEEP_VALUES, markdown, quick_config, study
+
+    config = quick_config() if args.quick else _config(False, args.episodes)
+    if args.quick and args.episodes:
+        config = replace(config, episodes=args.episodes)
+    seeds = args.seeds or (list(QUICK_SEEDS) if args.quick else list(range(10)))
+    result = study(args.out, arms=args.arms, seeds=seeds, config=config,
+                   sweep_seeds=QUICK_SWEEP_SEEDS if args.quick else (100, 101, 102),
+                   sweep_values=QUICK_SWEEP_VALUES if args.quick else None,
+                   maps=args.maps, baselines=args.baselines, jobs=args.jobs,
+                   overwrite=args.overwrite, backend=args.backend, address=args.address)
+    print(markdown(result).split("\n## Every comparison")[0])
+    print(f"\nwall time: {result['wall_s']['total']:.0f} s; results in {args.out} (study.md, "
+          f"study.json, study_iqm.png, compare.*, sweep.csv)")
+    return 0
+
+
 MAX_SEED = 2**32 - 1
 """Largest seed every command takes: 2**32 - 1, numpy's legacy RandomState range (torch's
 manual_seed stops at 2**64 - 1, and runs add offsets such as seed + 10,000 to their seed)."""
@@ -265,7 +289,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=_cmd_bench)
 
     train = sub.add_parser("train", help="train Double DQN on a map (Sec. IV-A)")
-    train.add_argument("--reward", choices=("extrinsic", "curiosity"), default="extrinsic")
+    train.add_argument("--reward", choices=REWARD_CHOICES, default="extrinsic",
+                       help="extrinsic, curiosity (the paper's), coverage (Eq. 8 + the m² each "
+                            "step gains) or curiosity+coverage (default extrinsic)")
     train.add_argument("--map", default="map1", help="built-in map name or YAML path")
     train.add_argument("--episodes", type=_positive_int, help="default: the preset's (1000)")
     train.add_argument("--seed", type=_seed, default=0, help="0 to 2**32 - 1 (default 0)")
@@ -326,6 +352,25 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--jobs", type=_positive_int, help="parallel processes (default: one per core)")
     cmp_.add_argument("--quick", action="store_true", help="the quick preset's episode length")
     cmp_.set_defaults(func=_cmd_compare)
+
+    stu = sub.add_parser("study", help="six curiosity/coverage arms x N seeds, with intervals")
+    stu.add_argument("--quick", action="store_true",
+                     help="every arm for 4 short episodes, 2 seeds (a smoke test, minutes)")
+    stu.add_argument("--seeds", type=_seeds, help="seeds of each arm (default 0-9; --quick 0,1)")
+    stu.add_argument("--episodes", type=_positive_int, help="default: the preset's")
+    stu.add_argument("--arms", type=_names, default=list(STUDY_ARMS),
+                     help=f"arms (default: {','.join(STUDY_ARMS)}; extrinsic is required)")
+    stu.add_argument("--out", default="runs/study")
+    stu.add_argument("--jobs", type=_positive_int, help="parallel processes (default: one per core)")
+    stu.add_argument("--overwrite", action="store_true", help="train every run anew")
+    stu.add_argument("--maps", type=_names, default=list(TEST_MAPS),
+                     help=f"test maps (default: {','.join(TEST_MAPS)})")
+    stu.add_argument("--baselines", type=_names, default=["reflex", "frontier"],
+                     help="baselines the arms are compared with (default: reflex,frontier)")
+    stu.add_argument("--backend", choices=("local", "ray"), default="local",
+                     help="where the runs execute: a local process pool (default) or Ray")
+    stu.add_argument("--address", metavar="ADDR", help="with --backend ray: a Ray cluster's head")
+    stu.set_defaults(func=_cmd_study)
 
     base = sub.add_parser("baseline", help="a random policy's episode steps and explored area")
     base.add_argument("--map", default="map1")

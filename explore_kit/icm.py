@@ -64,7 +64,7 @@ class ICM:
             self.forward = nn.Sequential(nn.Linear(features + n_actions, hidden), nn.ReLU(),
                                          nn.Linear(hidden, features))
         self.nets = nn.ModuleDict({"encoder": self.encoder, "inverse": self.inverse,
-                                   "forward": self.forward})
+                                   "forward_model": self.forward})
         self.optimizer = torch.optim.Adam(self.nets.parameters(), lr=config.learning_rate)
 
     def losses(self, obs, action, next_obs):

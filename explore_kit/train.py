@@ -206,6 +206,12 @@ class Learner:
         """The newest scan of an observation (all of it without observation memory)."""
         return obs if self.n_beams is None else obs[..., -self.n_beams:]
 
+    def _scans(self, batch):
+        """The batch with only the newest scan of each stacked observation (memory > 1)."""
+        if self.n_beams is None:
+            return batch
+        return batch._replace(obs=self._scan(batch.obs), next_obs=self._scan(batch.next_obs))
+
     def _stored_reward(self, reward: float, r_int: float) -> float:
         """R_t as stored with the options beyond the paper (see the class docstring)."""
         total = reward
@@ -239,7 +245,7 @@ class Learner:
             batch = batch._replace(reward=batch.reward + self.scale * batch_normalize(
                 self.normalizer, fresh))
         loss_q = self.agent.update(batch)
-        loss_f = self.curiosity.update(batch) if self.curiosity is not None else None
+        loss_f = self.curiosity.update(self._scans(batch)) if self.curiosity is not None else None
         return r_int, loss_q, loss_f
 
 

@@ -74,10 +74,24 @@ def _shared(config: TrainConfig, reward: str) -> dict:
     return shared
 
 
+PAPER_PATH = {"agent.target": "double", "curiosity.module": "forward",
+              "curiosity.normalize": "none", "curiosity.relabel": False, "memory": 1}
+"""The options beyond the paper that a population does not batch: each must have this value
+(train() runs the others)."""
+
+
+def _option(config: TrainConfig, name: str):
+    """A config field by its dotted name ("agent.target"); None if this config has none."""
+    value = config
+    for part in name.split("."):
+        value = getattr(value, part, None)
+    return value
+
+
 def check_population(specs: list[PopulationRun]) -> None:
     """ValueError in one sentence, before anything is trained, if the runs cannot share a
-    population: no runs, a backend other than "fast", two runs in one folder, or runs that
-    differ in a setting of `_shared`."""
+    population: no runs, a backend other than "fast", an option beyond the paper's path
+    (`PAPER_PATH`), two runs in one folder, or runs that differ in a setting of `_shared`."""
     if not specs:
         raise ValueError("A population needs at least one run.")
     for spec in specs:
@@ -89,7 +103,14 @@ def check_population(specs: list[PopulationRun]) -> None:
             raise ValueError(f"Population training stacks the fast backend's flat weights: run "
                              f"{spec.reward} seed {spec.seed} has backend "
                              f"{spec.config.agent.backend!r}, use 'fast'.")
-    folders = [Path(s.out_dir).resolve() for s in specs if s.out_dir is not None]
+        for name, paper_value in PAPER_PATH.items():
+            value = _option(spec.config, name)
+            if value is not None and value != paper_value:
+                raise ValueError(f"Population training batches the paper's path only: run "
+                                 f"{spec.reward} seed {spec.seed} has {name} {value!r} "
+                                 f"(train it alone with train()).")
+    folders = [Path(getattr(s.out_dir, "path", s.out_dir)).resolve()  # a path or a RunFolder
+               for s in specs if s.out_dir is not None]
     if len(set(folders)) != len(folders):
         raise ValueError("Two runs of the population share a run folder: give each its own out_dir.")
     reference = _shared(specs[0].config, "extrinsic")
@@ -392,7 +413,8 @@ def train_population(config: TrainConfig | None = None, map="map1", runs=(), pro
     Each run folder is written exactly as `train(config, map, reward, seed, out_dir)` writes
     it. resume=True goes on from each folder's checkpoint (a folder already complete is left
     as it is: no rows); overwrite=True empties the folders first. progress: one bar over all
-    episodes (True) or none. No recorder: a recording is `train`'s.
+    episodes (True, or its line number when several populations share a terminal) or none
+    (False). No recorder: a recording is `train`'s.
     """
     config = config if config is not None else paper()
     specs = [PopulationRun(*spec) for spec in runs]
@@ -434,11 +456,12 @@ def _run(population: Population, progress) -> None:
     """Tick until every member has finished (each keeps its rows in `history`)."""
     members = population.members
     bar = None
-    if progress:
+    if progress is not False and progress is not None:  # True, or the bar's line number
         from tqdm.auto import tqdm
 
         bar = tqdm(total=sum(m.config.episodes - m.episode for m in members), unit="ep",
-                   desc=f"population of {len(members)}", dynamic_ncols=True)
+                   desc=f"population of {len(members)}", dynamic_ncols=True,
+                   position=0 if progress is True else int(progress))
     try:
         while population.members:
             ended = population.tick()

@@ -113,6 +113,7 @@ def test_a_population_of_one_is_train_and_resumes_either_way(tmp_path, monkeypat
     (lambda c: replace(c, env=replace(c.env, n_beams=100)), "n_beams"),
     (lambda c: replace(c, curiosity=replace(c.curiosity, hidden_sizes=(32, 32))), "curiosity.hidden_sizes"),
     (lambda c: replace(c, agent=replace(c.agent, backend="torch")), "backend 'torch'"),
+    (lambda c: replace(c, memory=2), "paper's path only: .* memory 2"),
 ])
 def test_runs_that_cannot_share_a_stack_are_refused_before_training(tmp_path, change, words):
     runs = [("curiosity", 0, tmp_path / "a", None), ("curiosity", 1, tmp_path / "b", change(tiny()))]

@@ -30,7 +30,7 @@ from .evaluation import load_start_set, map_slug, run_on_starts, save_results
 from .logs import read_log
 from .run_folder import (BEST_FILE, BEST_PAPER_FILE, CONFIG_FILE, LOG_FILE, FolderLock, RunFolder,
                          run_name)
-from .train import REWARDS, evaluate, random_policy_baseline, train
+from .train import REWARDS, evaluate, random_policy_baseline
 
 TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")
 """Maps every policy is tested on; all test-only, nothing is tuned on them."""
@@ -102,26 +102,43 @@ def evaluate_baseline(out_dir, name: str, map_name, config: TrainConfig) -> Path
     return path
 
 
-def _train_one(args) -> str:
-    """One training run and its tests in its own process (picklable for a Pool); a complete
-    run of the same config is kept, an unfinished one is resumed when asked."""
-    config, reward, seed, out, position, progress, overwrite, resume, maps, commit, command = args
-    out = Path(out)
-    folder = RunFolder(out, overwrite=overwrite, resume=resume and (out / CONFIG_FILE).exists(),
-                       resume_command=command)
-    if not overwrite and folder.is_complete():
-        folder.check_same_run(run_context(config, reward, seed))
-        evaluate_run(out, config, maps)
-        return str(out)
+def _train_population(args) -> list[str]:
+    """Training runs as one population in one process (`population.train_population`: their
+    networks stacked, each run's folder as `train` writes it), then each run's tests. A
+    complete run of the same config is kept, an unfinished one is resumed when asked."""
+    from .population import PopulationRun, train_population
+
+    config, runs, progress, overwrite, resume, maps, commit, command = args
+    todo = []
+    for reward, seed, out in runs:
+        out = Path(out)
+        folder = RunFolder(out, overwrite=overwrite, resume=resume and (out / CONFIG_FILE).exists(),
+                           resume_command=command)
+        if not overwrite and folder.is_complete():
+            folder.check_same_run(run_context(config, reward, seed))
+        else:
+            todo.append(PopulationRun(reward, seed, folder))
     start = time.perf_counter()
-    train(config, map="map1", reward=reward, seed=seed, out_dir=folder,
-          progress=position if progress else False)
+    if todo:
+        train_population(config, map="map1", runs=todo, progress=progress)
     train_s = time.perf_counter() - start
-    evaluate_run(out, config, maps)
-    (out / MADE_BY_FILE).write_text(json.dumps(
-        {"commit": commit[0], "uncommitted_changes": commit[1], "train_s": train_s,
-         "train_and_test_s": time.perf_counter() - start}, indent=2) + "\n")
-    return str(out)
+    members = [run_name(spec.reward, spec.seed) for spec in todo]
+    for reward, seed, out in runs:
+        evaluate_run(out, config, maps)
+        if run_name(reward, seed) in members:
+            (Path(out) / MADE_BY_FILE).write_text(json.dumps(
+                {"commit": commit[0], "uncommitted_changes": commit[1], "train_s": train_s,
+                 "population": members, "train_and_test_s": time.perf_counter() - start},
+                indent=2) + "\n")
+    return [str(out) for _, _, out in runs]
+
+
+def populations(out: Path, seeds, jobs: int) -> list[list[tuple]]:
+    """The (reward, seed, run folder) of every run, dealt into `jobs` populations (one per
+    core) so that each gets as many of the slower curiosity runs as the others."""
+    runs = [(reward, seed, run_dir(out, reward, seed)) for reward in REWARDS for seed in seeds]
+    groups = [runs[i::jobs] for i in range(jobs)]
+    return [group for group in groups if group]
 
 
 def run_context(config: TrainConfig, reward: str, seed: int, map_name="map1") -> dict:
@@ -130,9 +147,9 @@ def run_context(config: TrainConfig, reward: str, seed: int, map_name="map1") ->
 
 
 def _run_task(task) -> str:
-    """A pool task: ("train", args) or ("baseline", (out, name, map, config))."""
+    """A pool task: ("population", args) or ("baseline", (out, name, map, config))."""
     kind, args = task
-    return _train_one(args) if kind == "train" else str(evaluate_baseline(*args))
+    return _train_population(args) if kind == "population" else str(evaluate_baseline(*args))
 
 
 def default_jobs() -> int:
@@ -182,10 +199,10 @@ def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, reco
     start = time.perf_counter()
     commit = git_commit()  # the code that trains, read before anything runs
     jobs = jobs or default_jobs()
-    # With parallel jobs each run gets its own progress-bar line.
-    tasks = [("train", (config, reward, seed, run_dir(out, reward, seed), i if jobs > 1 else 0,
-                         progress, overwrite, resume, tuple(maps), commit, resume_command))
-             for i, (seed, reward) in enumerate((s, r) for s in seeds for r in REWARDS)]
+    # One population per core, each with its own progress-bar line.
+    tasks = [("population", (config, group, i if progress else False, overwrite, resume,
+                              tuple(maps), commit, resume_command))
+             for i, group in enumerate(populations(out, seeds, jobs))]
     tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
     run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
     train_s = time.perf_counter() - start

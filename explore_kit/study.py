@@ -19,9 +19,10 @@ The protocol:
    for one, its last check). The arm keeps the value with the best mean score over sweep seeds
    (the first listed on a tie). Nothing is tuned on Map-2 or the real maps. The sweep's run
    folders stay in out/sweep/ and its scores in sweep.csv / sweep.json.
-2. **Runs**: every arm, at its chosen value, for every seed, with `reproduce`'s per-run task
-   (train, then test best.pt and best_paper.pt from every fixed start of each test map) in
-   out/runs/ARM_seedS/; the baselines (reflex, frontier) on the same starts in out/baselines/.
+2. **Runs**: every arm, at its chosen value, for every seed: `train`, then `reproduce`'s
+   per-run tests (`evaluate_run`: best.pt and best_paper.pt from every fixed start of each test
+   map, in the run's tests/ folder) in out/runs/ARM_seedS/ (one `train` per run: population
+   training does not implement the study's options); the baselines (reflex, frontier) on the same starts in out/baselines/.
 3. **Report** through `compare.report` (the kit's evaluation): per map the mean explored area
    and the IQM over seeds with intervals, each arm against extrinsic and every baseline
    (difference paired by start, probability of improvement); out/compare.*, coverage_*.png and
@@ -124,20 +125,32 @@ def run_dir(out, arm: str, seed: int) -> Path:
 
 
 def _run_task(task):
-    """("sweep", args): one sweep run; anything else goes to reproduce's task."""
+    """("sweep", args): one sweep run, trained only; ("train", args): one run of an arm,
+    trained then tested with reproduce's per-run files; ("baseline", args): reproduce's."""
     kind, args = task
-    if kind != "sweep":
-        from .reproduce import _run_task as reproduce_task
+    if kind == "baseline":
+        from .reproduce import evaluate_baseline
 
-        return reproduce_task(task)
-    config, reward, seed, out, overwrite = args
+        return str(evaluate_baseline(*args))
+    config, reward, seed, out, overwrite, maps, commit = args
+    from .reproduce import MADE_BY_FILE, evaluate_run, run_context
     from .run_folder import RunFolder
     from .train import train
 
-    folder = RunFolder(out, overwrite=overwrite, resume=(Path(out) / "config.json").exists())
-    if not overwrite and folder.is_complete():
-        return str(out)
-    train(config, map="map1", reward=reward, seed=seed, out_dir=folder, progress=False)
+    out = Path(out)
+    folder = RunFolder(out, overwrite=overwrite, resume=(out / "config.json").exists(),
+                       resume_command=f"the same explore-kit study call ({out})")
+    start = time.perf_counter()
+    if overwrite or not folder.is_complete():
+        train(config, map="map1", reward=reward, seed=seed, out_dir=folder, progress=False)
+        if kind == "train":
+            (out / MADE_BY_FILE).write_text(json.dumps(
+                {"commit": commit[0], "uncommitted_changes": commit[1],
+                 "train_s": time.perf_counter() - start}, indent=2) + "\n")
+    else:
+        folder.check_same_run(run_context(config, reward, seed))
+    if kind == "train":
+        evaluate_run(out, config, maps)
     return str(out)
 
 
@@ -161,7 +174,7 @@ def validation_score(folder, config: TrainConfig) -> tuple[float, int]:
 def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: TrainConfig | None = None,
           sweep_seeds=SWEEP_SEEDS, sweep_values: int | None = None, maps=None, baselines=BASELINES,
           jobs: int | None = None, overwrite: bool = False, backend: str = "local",
-          address: str | None = None, progress: bool = False) -> dict:
+          address: str | None = None) -> dict:
     """Sweep, train, test and report every arm (module docstring); returns study.json's content.
 
     config: the preset (default paper()); sweep_values: how many of each arm's values to sweep
@@ -189,11 +202,9 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
                                     backend, address)
         sweep_s = time.perf_counter() - start
         tasks = []
-        for i, (arm, seed) in enumerate((a, s) for a in arms for s in seeds):
-            arm_config = ARMS[arm].config(config, chosen.get(arm))
-            command = f"study(out_dir={str(out)!r})"
-            tasks.append(("train", (arm_config, ARMS[arm].reward, seed, run_dir(out, arm, seed),
-                                    i, progress, overwrite, True, maps, commit, command)))
+        for arm, seed in ((a, s) for a in arms for s in seeds):
+            tasks.append(("train", (ARMS[arm].config(config, chosen.get(arm)), ARMS[arm].reward,
+                                    seed, run_dir(out, arm, seed), overwrite, maps, commit)))
         tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
         run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
         runs_s = time.perf_counter() - start - sweep_s
@@ -219,7 +230,8 @@ def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, backen
     plan = [(arm, value, seed) for arm in arms if ARMS[arm].scale_field
             for value in ARMS[arm].sweep[:sweep_values] for seed in sweep_seeds]
     tasks = [("sweep", (ARMS[arm].config(config, value), ARMS[arm].reward, seed,
-                        sweep_dir(out, arm, value, seed), overwrite)) for arm, value, seed in plan]
+                        sweep_dir(out, arm, value, seed), overwrite, (), (None, False)))
+             for arm, value, seed in plan]
     run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
     rows = []
     for arm, value, seed in plan:

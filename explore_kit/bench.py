@@ -16,6 +16,8 @@ Keys (figures per second are env steps per second unless said otherwise):
 - `train_steps_per_s_curiosity`, `train_steps_per_s_extrinsic`, `sb3_dqn_steps_per_s`,
   `ours_vs_sb3`: one training run per side continued round after round (ours: the paper
   preset's loop, `train.Run` and `train.run_episode`; SB3's DQN with the same sizes), in turns.
+- `train_steps_per_s_curiosity_torch`, `fast_vs_torch`: the same curiosity run on the autograd
+  backend (`AgentConfig.backend="torch"`), in the same turns, and the fast backend's speed over it.
 - `rerun_overhead_pct`: a Map-2 evaluation with every step logged against the same one unlogged.
 - `frontier_steps_per_s`: the frontier explorer, one round per start of Map-2's fixed set.
 - `population_steps_per_s_per_core`: K = 6 curiosity runs trained as one population
@@ -148,11 +150,14 @@ class _OursSide:
     `train._train_episodes` (epsilon-greedy act, one update of each network per step, target
     sync), whole episodes, so a round runs at least n_steps."""
 
-    def __init__(self, reward: str, seed: int):
+    def __init__(self, reward: str, seed: int, backend: str = "fast"):
+        from dataclasses import replace
+
         from .config import paper
         from .train import Run
 
         self.config = paper()
+        self.config = replace(self.config, agent=replace(self.config.agent, backend=backend))
         self.run = Run(self.config, "map1", reward, seed)
         self.episode, self.seed = 0, seed
 
@@ -203,15 +208,18 @@ class _SB3Side:
 
 def training_rounds(rounds: int = 5, n_steps: int = 600, warmup_steps: int = 300,
                     seed: int = 0) -> dict:
-    """{"curiosity", "extrinsic", "sb3", "ours_vs_sb3"}: per round, training steps per second
-    [1/s] of each side, in turns (curiosity, SB3, extrinsic), after a warm-up of each past the
-    first batch; "sb3" is absent (and so the ratio) without Stable-Baselines3."""
-    sides = {"curiosity": _OursSide("curiosity", seed), "extrinsic": _OursSide("extrinsic", seed)}
+    """{"curiosity", "curiosity_torch", "extrinsic", "sb3", "ours_vs_sb3", "fast_vs_torch"}:
+    per round, training steps per second [1/s] of each side, in turns (curiosity, its autograd
+    backend, SB3, extrinsic), after a warm-up of each past the first batch; "sb3" is absent
+    (and so its ratio) without Stable-Baselines3."""
+    sides = {"curiosity": _OursSide("curiosity", seed),
+             "curiosity_torch": _OursSide("curiosity", seed, backend="torch"),
+             "extrinsic": _OursSide("extrinsic", seed)}
     try:
         sides["sb3"] = _SB3Side(seed)
     except ImportError:
         pass
-    order = [k for k in ("curiosity", "sb3", "extrinsic") if k in sides]
+    order = [k for k in ("curiosity", "curiosity_torch", "sb3", "extrinsic") if k in sides]
     try:
         for name in order:
             sides[name](warmup_steps)
@@ -221,6 +229,7 @@ def training_rounds(rounds: int = 5, n_steps: int = 600, warmup_steps: int = 300
                 out[name].append(sides[name](n_steps))
         if "sb3" in out:
             out["ours_vs_sb3"] = [a / b for a, b in zip(out["curiosity"], out["sb3"])]
+        out["fast_vs_torch"] = [a / b for a, b in zip(out["curiosity"], out["curiosity_torch"])]
         return out
     finally:
         for side in sides.values():
@@ -383,6 +392,8 @@ def run(quick: bool = False) -> dict:
     training = training_rounds(rounds, 150 if quick else 500, 100 if quick else 300)
     _put(results, "train_steps_per_s_extrinsic", training["extrinsic"])
     _put(results, "train_steps_per_s_curiosity", training["curiosity"])
+    _put(results, "train_steps_per_s_curiosity_torch", training["curiosity_torch"])
+    _put(results, "fast_vs_torch", training["fast_vs_torch"])
     if "sb3" in training:
         _put(results, "sb3_dqn_steps_per_s", training["sb3"])
         _put(results, "ours_vs_sb3", training["ours_vs_sb3"])

@@ -11,7 +11,8 @@ two ways, and this script removes both:
 * in a markdown cell, every `<details><summary>Answer</summary> ... </details>` block (the
   folded reference answers and their explanations).
 
-A cell that is empty afterwards is dropped. Outputs are cleared. The student edition must pass
+A cell that is empty afterwards is dropped. Outputs are cleared. The glossary is copied beside
+the notebooks (their links point to it) and the links to the instructors' LAB.md are dropped. The student edition must pass
 nbval in quick mode: the checks report a failed exercise without raising, and the last cell
 of each notebook says "k of n exercises passed". `make student` runs this script.
 """
@@ -27,6 +28,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "### BEGIN ANSWER", "### END ANSWER"
 DETAILS = re.compile(r"<details>\s*<summary>\s*Answer\s*</summary>.*?</details>\s*", re.S | re.I)
+LINKS = (("](../GLOSSARY.md)", "](GLOSSARY.md)"),)   # the glossary is copied beside the notebooks
+INSTRUCTOR_LINK = re.compile(r"\s*Instructors: \[LAB\.md\]\(\.\./LAB\.md\)\.")
 NOTE = ("\n\n*Student edition: the reference answers are removed; each exercise's check cell "
         "tells you whether your answer passes, and the last cell counts them.*")
 
@@ -56,7 +59,10 @@ def strip_code(text: str, where: str) -> str:
 
 
 def strip_markdown(text: str) -> str:
-    return DETAILS.sub("", text).rstrip()
+    text = INSTRUCTOR_LINK.sub("", DETAILS.sub("", text)).rstrip()
+    for old, new in LINKS:
+        text = text.replace(old, new)
+    return text
 
 
 def student_notebook(notebook: dict, name: str) -> dict:
@@ -119,6 +125,9 @@ def main(argv=None) -> int:
             f.write("\n")
         removed = len(json.loads(path.read_text())["cells"]) - len(student["cells"])
         print(f"{target}: {len(student['cells'])} cells ({removed} answer cells removed)")
+    glossary = ROOT / "GLOSSARY.md"
+    if glossary.is_file():
+        (args.out / "GLOSSARY.md").write_text(glossary.read_text())
     print(f"Student edition in {args.out}. Check it: EXPLORE_KIT_QUICK=1 python -m pytest --nbval-lax {args.out}")
     return 0
 

@@ -1,4 +1,4 @@
-"""`explore-kit`: the kit's command line (train, evaluate, reproduce, bench, demo)."""
+"""`explore-kit`: the kit's command line (train, evaluate, reproduce, compare, study, bench, demo)."""
 
 from __future__ import annotations
 
@@ -182,14 +182,15 @@ STUDY_ARMS = ("extrinsic", "curiosity", "curiosity-normalised", "rnd", "icm", "c
 def _cmd_study(args) -> int:
     """Six arms x N seeds on Map-1, scales swept on Map-1's validation starts, tested on Map-2
     and the real maps (explore_kit.study)."""
-    from .study import QUICK_SEEDS, QUICK_SWEEP_SEEDS, QUICK_SWEEP_VALUES, markdown, quick_config, study
+    from .study import (DEFAULT_SEEDS, QUICK_SEEDS, QUICK_SWEEP_SEEDS, QUICK_SWEEP_VALUES,
+                        SWEEP_SEEDS, markdown, quick_config, study)
 
     config = quick_config() if args.quick else _config(False, args.episodes)
     if args.quick and args.episodes:
         config = replace(config, episodes=args.episodes)
-    seeds = args.seeds or (list(QUICK_SEEDS) if args.quick else list(range(10)))
+    seeds = args.seeds or list(QUICK_SEEDS if args.quick else DEFAULT_SEEDS)
     result = study(args.out, arms=args.arms, seeds=seeds, config=config,
-                   sweep_seeds=QUICK_SWEEP_SEEDS if args.quick else (100, 101, 102),
+                   sweep_seeds=QUICK_SWEEP_SEEDS if args.quick else SWEEP_SEEDS,
                    sweep_values=QUICK_SWEEP_VALUES if args.quick else None,
                    maps=args.maps, baselines=args.baselines, jobs=args.jobs,
                    overwrite=args.overwrite, backend=args.backend, address=args.address)

@@ -538,13 +538,15 @@ def check_ex_05_3(prediction, observed: str):
 
 @exercise_check
 def check_ex_05_4(answer, checks):
-    """The episode after which best.pt was saved: the first check with the highest score."""
+    """What keeping the last checked weights instead of best.pt cost on the validation starts:
+    the best check's mean explored m² minus the last check's (0 if the last is the best)."""
     if answer is None:
         return False, NOT_DONE
-    expected = max(checks, key=lambda c: c["explored_m2_mean"])["episode"]
-    if not _is_int(answer) or answer != expected:
-        return False, f"episode {answer!r} is not the best validation check"
-    return True, f"episode {expected}"
+    best = max(c["explored_m2_mean"] for c in checks)
+    expected = best - checks[-1]["explored_m2_mean"]
+    if not _is_number(answer) or abs(answer - expected) > 1e-6:
+        return False, f"{answer!r} m² is not the best check's score minus the last check's"
+    return True, f"{expected:.2f} m² (best check {best:.2f}, last check {checks[-1]['explored_m2_mean']:.2f})"
 
 
 # --- 06 generalisation --------------------------------------------------------------------------

@@ -106,7 +106,7 @@ REPORT = {
                      "diff_ci_low": d - 2.5, "diff_ci_high": d + 2.5, "decided": abs(d) > 2.5}
                     for b, d in (("wall", -2.0), ("reflex", -3.0), ("frontier", -1.9))],
 }
-VALIDATION = [{"episode": 9, "explored_m2_mean": 3.0}, {"episode": 19, "explored_m2_mean": 5.0},
+VALIDATION = [{"episode": 9, "explored_m2_mean": 3.0}, {"episode": 19, "explored_m2_mean": 5.5},
               {"episode": 29, "explored_m2_mean": 4.0}]
 RANDOM_MAP1_STEPS = 51.5
 GAMMA = 0.99
@@ -161,7 +161,7 @@ CASES = {
               {"curiosity": 0, "extrinsic": 0}]),
     "05_2": (lambda a: ex.check_ex_05_2(a, TRAIN_RUNS, 150), 2, [None, 1, 0]),
     "05_3": (lambda a: ex.check_ex_05_3(a, "identical"), "identical", [None, 1, "different"]),
-    "05_4": (lambda a: ex.check_ex_05_4(a, VALIDATION), 19, [None, 1, 29]),
+    "05_4": (lambda a: ex.check_ex_05_4(a, VALIDATION), 1.5, [None, 1, 0, 5.5]),
     "06_1": (lambda a: ex.check_ex_06_1(a, {"best.pt": [1.0, 2.0], "best_paper.pt": [5.0, 6.0], "last.pt": [2.0, 3.0]}),
              "best_paper.pt", [None, 1, "best.pt"]),
     "06_2": (lambda a: ex.check_ex_06_2(a, TEST_RUNS),

@@ -241,6 +241,7 @@ class RunFolder:
 
     def _prepare(self, context: dict) -> dict | None:
         self.context = json.loads(json.dumps(context))  # tuples become lists, as in the file
+        self._remove_temporaries()
         saved = self._saved_context()
         if self.overwrite:
             self._empty()
@@ -271,6 +272,13 @@ class RunFolder:
         if differs:
             raise ValueError(f"Run folder '{self.path}' holds another run (its {differs}): "
                              f"pass --overwrite to train it again.")
+
+    def _remove_temporaries(self) -> None:
+        """Remove the temporary files of writes cut by a killed process (`atomic_write`'s
+        .NAME.PID.tmp): with the lock held, no other process is writing them."""
+        for name in RUN_FILES:
+            for temporary in self.path.glob(f".{name}.*.tmp"):
+                temporary.unlink(missing_ok=True)
 
     def _saved_context(self) -> dict | None:
         path = self.file(CONFIG_FILE)

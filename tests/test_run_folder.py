@@ -227,3 +227,14 @@ def test_a_folder_that_cannot_be_written_is_one_sentence(tmp_path, capsys):
 def test_run_folder_refuses_overwrite_with_resume():
     with pytest.raises(ValueError, match="either overwrite or resume"):
         RunFolder("x", overwrite=True, resume=True)
+
+
+def test_a_write_cut_by_a_kill_leaves_no_temporary_file_after_resume(tmp_path):
+    out = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny(), out_dir=out, progress=False, recorder=CtrlCAt(episode=1), record_every=1)
+    left = out / ".checkpoint.pt.99999.tmp"  # what kill -9 in the middle of a write leaves
+    left.write_bytes(b"half")
+    train(tiny(), out_dir=out, progress=False, resume=True)
+    assert not left.exists()
+    assert not any(p.name.endswith(".tmp") for p in out.iterdir())

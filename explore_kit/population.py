@@ -41,9 +41,9 @@ import torch.nn.functional as F
 from . import fastnets
 from .config import TrainConfig, paper
 from .curiosity import action_feature, prediction_error
-from .run_folder import BEST_FILE, BEST_PAPER_FILE, RunFolder
+from .run_folder import RunFolder
 from .runtime import set_torch_for_small_nets
-from .train import (Run, _context, _finish, _open_logs, _restore, _run_folder,
+from .train import (Run, _context, end_episode, _finish, _open_logs, _restore, _run_folder,
                     check_reward, check_selection, episode_row, epsilon_at)
 
 
@@ -228,26 +228,10 @@ class Member:
         return row
 
     def _after_episode(self, row: dict) -> None:
-        """train._train_episodes after an episode: target sync, the selected weights,
-        validation, the log row and the checkpoint (tests/test_population.py keeps the two
-        byte for byte alike)."""
-        run, folder, episode = self.run, self.folder, self.episode
-        if (episode + 1) % self.config.agent.target_sync_episodes == 0:
-            run.agent.sync_target()
-        if folder is None:
-            return
-        paper_file = BEST_FILE if self.config.selection == "paper" else BEST_PAPER_FILE
-        if run.selection.is_longest(row):
-            folder.save_policy(paper_file, run.agent)
-        if self.validator is not None and self.validator.due(episode):
-            check = self.validator.score(run.agent, episode)
-            row["wall_s"] += check["wall_s"]
-            folder.log_validation(check)
-            if run.selection.explored_most(check):
-                folder.save_policy(BEST_FILE, run.agent)
-        folder.log_episode(row)
-        torch.set_rng_state(self.torch_rng)  # the checkpoint stores torch's RNG as train's does
-        folder.save_checkpoint(run.state(episode + 1), run.buffer, added=row["steps"])
+        """What train() does after an episode (`train.end_episode`), with this member's torch
+        RNG state in place, as its checkpoint stores it."""
+        torch.set_rng_state(self.torch_rng)
+        end_episode(self.run, self.config, self.folder, self.validator, row, self.episode)
 
     def close(self) -> None:
         for part in (self.validator, self.run, self.folder):

@@ -435,11 +435,31 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
                 part.close()
 
 
+def end_episode(run: Run, config: TrainConfig, folder, validator, row: dict, episode: int) -> None:
+    """What follows every training episode: sync the target net every target_sync_episodes
+    (Table I); with a run folder, keep the weights the selection rules pick, validate when due
+    (its time added to the row's wall_s), log the row and write the checkpoint."""
+    if (episode + 1) % config.agent.target_sync_episodes == 0:
+        run.agent.sync_target()
+    if folder is None:
+        return
+    paper_file = BEST_FILE if config.selection == "paper" else BEST_PAPER_FILE
+    if run.selection.is_longest(row):
+        folder.save_policy(paper_file, run.agent)
+    if validator is not None and validator.due(episode):
+        check = validator.score(run.agent, episode)
+        row["wall_s"] += check["wall_s"]
+        folder.log_validation(check)
+        if run.selection.explored_most(check):
+            folder.save_policy(BEST_FILE, run.agent)
+    folder.log_episode(row)
+    folder.save_checkpoint(run.state(episode + 1), run.buffer, added=row["steps"])
+
+
 def _train_episodes(run: Run, config: TrainConfig, seed, first, folder, validator, recorder,
                     record_every, progress, name) -> list[dict]:
     """The loop of Sec. IV-A from episode `first`: act epsilon-greedily, learn every step,
     sync the target net every few episodes, keep the selected weights, checkpoint."""
-    paper_file = BEST_FILE if config.selection == "paper" else BEST_PAPER_FILE
     history = []
     episode = first
     bar = _progress(range(first, config.episodes), progress, name)
@@ -451,19 +471,7 @@ def _train_episodes(run: Run, config: TrainConfig, seed, first, folder, validato
             row = run_episode(run.env, act, learner=run.learner, recorder=record, episode=episode,
                               seed=seed if episode == 0 else None)
             row["epsilon"] = epsilon
-            if (episode + 1) % config.agent.target_sync_episodes == 0:
-                run.agent.sync_target()
-            if folder is not None:
-                if run.selection.is_longest(row):
-                    folder.save_policy(paper_file, run.agent)
-                if validator is not None and validator.due(episode):
-                    check = validator.score(run.agent, episode)
-                    row["wall_s"] += check["wall_s"]
-                    folder.log_validation(check)
-                    if run.selection.explored_most(check):
-                        folder.save_policy(BEST_FILE, run.agent)
-                folder.log_episode(row)
-                folder.save_checkpoint(run.state(episode + 1), run.buffer, added=row["steps"])
+            end_episode(run, config, folder, validator, row, episode)
             if recorder is not None:
                 recorder.log_episode(row)
             history.append(row)

@@ -22,11 +22,11 @@ TESTS = ["tests/test_protocol.py", "tests/test_train.py"]
 
 MUTANTS = [
     ("never sync the target net in training", "explore_kit/train.py",
-     "                run.agent.sync_target()",
-     "                pass"),
+     "        run.agent.sync_target()",
+     "        pass"),
     ("save best.pt after every episode", "explore_kit/train.py",
-     "                folder.log_episode(row)",
-     "                folder.log_episode(row); folder.save_policy(BEST_FILE, run.agent)"),
+     "    folder.log_episode(row)",
+     "    folder.log_episode(row); folder.save_policy(BEST_FILE, run.agent)"),
     ("store a truncated episode as terminal", "explore_kit/train.py",
      "            r_int, loss_q, loss_f = learner(obs, action, reward, next_obs, terminated)",
      "            r_int, loss_q, loss_f = learner(obs, action, reward, next_obs, terminated or truncated)"),

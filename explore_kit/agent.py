@@ -294,7 +294,27 @@ def adam(net: nn.Module, learning_rate: float, backend: str):
 # --- the agent ----------------------------------------------------------------------------------
 
 
-class DDQNAgent:
+class SavesStateDict:
+    """`save(path)` and `load(path)` of anything with `state_dict` and `load_state_dict`
+    (the agent and every curiosity module)."""
+
+    def save(self, path) -> None:
+        """Write `state_dict()` to `path` with torch.save (an agent's reads back with
+        `load_policy` too). OSError naming `path` if it cannot be written: torch.save reports
+        a full disk as a RuntimeError from its zip writer ("unexpected pos ..."), which says
+        neither."""
+        try:
+            torch.save(self.state_dict(), path)
+        except RuntimeError as error:
+            raise OSError(errno.EIO, f"torch.save could not write the checkpoint (is the disk "
+                                     f"full?)", str(path)) from error
+
+    def load(self, path) -> None:
+        """Restore a file written by `save`; FileNotFoundError or ValueError naming the file."""
+        self.load_state_dict(read_checkpoint(path), f"Checkpoint {path}")
+
+
+class DDQNAgent(SavesStateDict):
     """Double DQN (Sec. II-E): an online Q-network trained by Adam, a target network that copies
     it every few episodes (`sync_target`), epsilon-greedy actions.
 
@@ -406,22 +426,6 @@ class DDQNAgent:
         fastnets.load_adam_state_dict(self.optimizer, state["optimizer"], f"{source} ['optimizer']")
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
-
-    def save(self, path) -> None:
-        """Write `state_dict()` to `path` with torch.save (read back with `load_policy`).
-
-        OSError naming `path` if it cannot be written: torch.save reports a full disk as a
-        RuntimeError from its zip writer ("unexpected pos ..."), which says neither.
-        """
-        try:
-            torch.save(self.state_dict(), path)
-        except RuntimeError as error:
-            raise OSError(errno.EIO, f"torch.save could not write the checkpoint (is the disk "
-                                     f"full?)", str(path)) from error
-
-    def load(self, path) -> None:
-        """Restore a file written by `save`; FileNotFoundError or ValueError naming the file."""
-        self.load_state_dict(read_checkpoint(path), f"Checkpoint {path}")
 
 
 def _copy(state: dict) -> dict:

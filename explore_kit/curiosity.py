@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from . import fastnets
-from .agent import adam, mlp, read_checkpoint
+from .agent import SavesStateDict, adam, mlp
 from .config import CuriosityConfig, check_choice
 
 ERRORS = ("mse", "signed")
@@ -96,7 +96,7 @@ class ForwardModel(nn.Module):
         return self.layers.predict(inputs)
 
 
-class Curiosity:
+class Curiosity(SavesStateDict):
     """The intrinsic reward of Eq. 9 and the training of its forward model (Sec. IV-A).
 
     config: CuriosityConfig (hidden sizes, Adam learning rate 0.002, error "mse"/"signed").
@@ -185,14 +185,6 @@ class Curiosity:
         fastnets.load_adam_state_dict(self.optimizer, state.get("optimizer"),
                                       f"{source} ['optimizer']")
         self.model.load_state_dict(model)
-
-    def save(self, path) -> None:
-        """Write `state_dict()` to `path` with torch.save."""
-        torch.save(self.state_dict(), path)
-
-    def load(self, path) -> None:
-        """Restore a file written by `save`; FileNotFoundError or ValueError naming the file."""
-        self.load_state_dict(read_checkpoint(path), f"Checkpoint {path}")
 
 
 def make_curiosity(config: CuriosityConfig, obs_dim: int = 200, seed: int = 0,

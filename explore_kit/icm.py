@@ -34,7 +34,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .agent import read_checkpoint
+from .agent import SavesStateDict
 from .config import CuriosityConfig
 from .rnd import check_module_state
 
@@ -46,7 +46,7 @@ LAMBDA = 0.1
 docstring)."""
 
 
-class ICM:
+class ICM(SavesStateDict):
     """ICM's reward and the joint training of encoder, inverse and forward model, with
     `Curiosity`'s interface. seed: the initial weights (the global RNG is left as it was)."""
 
@@ -114,9 +114,3 @@ class ICM:
         except (KeyError, RuntimeError, ValueError) as error:
             raise ValueError(f"{source} holds no ICM of these layer sizes "
                              f"({type(error).__name__}).") from None
-
-    def save(self, path) -> None:
-        torch.save(self.state_dict(), path)
-
-    def load(self, path) -> None:
-        self.load_state_dict(read_checkpoint(path), f"Checkpoint {path}")

@@ -26,11 +26,11 @@ import copy
 import torch
 import torch.nn.functional as F
 
-from .agent import MLP, read_checkpoint
+from .agent import MLP, SavesStateDict
 from .config import CuriosityConfig
 
 
-class RND:
+class RND(SavesStateDict):
     """The RND bonus and the training of its predictor, with `Curiosity`'s interface.
 
     config: CuriosityConfig (hidden_sizes, feature_size, learning_rate). seed: seeds the
@@ -90,12 +90,6 @@ class RND:
         except (KeyError, RuntimeError, ValueError) as error:
             raise ValueError(f"{source} holds no RND module of layer sizes "
                              f"{self.predictor.sizes} ({type(error).__name__}).") from None
-
-    def save(self, path) -> None:
-        torch.save(self.state_dict(), path)
-
-    def load(self, path) -> None:
-        self.load_state_dict(read_checkpoint(path), f"Checkpoint {path}")
 
 
 def check_module_state(state, module: str, source: str) -> None:

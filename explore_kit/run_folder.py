@@ -278,7 +278,9 @@ class RunFolder:
         .NAME.PID.tmp): with the lock held, no other process is writing them."""
         for name in RUN_FILES:
             for temporary in self.path.glob(f".{name}.*.tmp"):
-                temporary.unlink(missing_ok=True)
+                pid = temporary.name[len(name) + 2:-len(".tmp")]
+                if pid.isdigit() and not _alive(int(pid)):
+                    temporary.unlink(missing_ok=True)
 
     def _saved_context(self) -> dict | None:
         path = self.file(CONFIG_FILE)

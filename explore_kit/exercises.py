@@ -76,6 +76,16 @@ class Scoreboard:
         return self.passed, self.count
 
 
+def _choice_error(answer, choices) -> str | None:
+    """Why `answer` is not yet one of `choices` (the stub's None, or another word), or None."""
+    if answer is None:
+        return NOT_DONE
+    if answer not in choices:
+        names = [repr(c) for c in choices]
+        return f"{answer!r}: answer {', '.join(names[:-1])} or {names[-1]}"
+    return None
+
+
 def _is_int(x) -> bool:
     return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
 
@@ -382,10 +392,9 @@ def check_ex_03_1(answer, tolerance: float = 0.05):
 @exercise_check
 def check_ex_03_2(answer, measured: str):
     """The prediction "dqn", "double" or "not decided" against the experiment's verdict."""
-    if answer is None:
-        return False, NOT_DONE
-    if answer not in ("dqn", "double", "not decided"):
-        return False, f"{answer!r}: answer 'dqn', 'double' or 'not decided'"
+    error = _choice_error(answer, ("dqn", "double", "not decided"))
+    if error:
+        return False, error
     if answer != measured:
         return False, f"you predicted {answer!r}; the experiment says {measured!r}"
     return True, f"the experiment says {measured!r} too"
@@ -457,10 +466,9 @@ def check_ex_04_2(bad_pred, next_obs):
 def check_ex_04_3(answer, ratios: dict):
     """"grows" or "shrinks": the trend of the Map-2 / familiar error ratio (mean over seeds)
     from the smallest to the largest memory."""
-    if answer is None:
-        return False, NOT_DONE
-    if answer not in ("grows", "shrinks"):
-        return False, f"{answer!r}: answer 'grows' or 'shrinks'"
+    error = _choice_error(answer, ("grows", "shrinks"))
+    if error:
+        return False, error
     sizes = sorted(ratios)
     small, large = float(np.mean(ratios[sizes[0]])), float(np.mean(ratios[sizes[-1]]))
     measured = "grows" if large > small else "shrinks"
@@ -483,10 +491,9 @@ def held_out_verdict(map2_error, unseen_error) -> str:
 @exercise_check
 def check_ex_04_4(answer, map2_error, unseen_error):
     """Which held-out set earns more curiosity at the end, with intervals over seeds."""
-    if answer is None:
-        return False, NOT_DONE
-    if answer not in ("map2", "unseen_map1", "not decided"):
-        return False, f"{answer!r}: answer 'map2', 'unseen_map1' or 'not decided'"
+    error = _choice_error(answer, ("map2", "unseen_map1", "not decided"))
+    if error:
+        return False, error
     measured = held_out_verdict(map2_error, unseen_error)
     if answer != measured:
         return False, f"you said {answer!r}; the interval over seeds says {measured!r}"
@@ -527,10 +534,9 @@ def check_ex_05_2(answer, train_runs: dict, random_max_steps: int):
 @exercise_check
 def check_ex_05_3(prediction, observed: str):
     """"identical", "similar" or "different" against what the two runs did."""
-    if prediction is None:
-        return False, NOT_DONE
-    if prediction not in ("identical", "similar", "different"):
-        return False, f"{prediction!r}: answer 'identical', 'similar' or 'different'"
+    error = _choice_error(prediction, ("identical", "similar", "different"))
+    if error:
+        return False, error
     if prediction != observed:
         return False, f"you predicted {prediction!r}; the runs are {observed!r}"
     return True, f"the runs are {observed!r}"

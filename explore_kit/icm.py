@@ -28,15 +28,12 @@ and 256-unit heads.
 
 from __future__ import annotations
 
-import copy
-
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .agent import SavesStateDict
 from .config import CuriosityConfig
-from .rnd import check_module_state
+from .rnd import StateOfParts
 
 BETA = 0.2
 """Pathak et al. (2017): weight of the forward loss against the inverse loss (the default of
@@ -46,11 +43,11 @@ LAMBDA = 0.1
 docstring)."""
 
 
-class ICM(SavesStateDict):
+class ICM(StateOfParts):
     """ICM's reward and the joint training of encoder, inverse and forward model, with
     `Curiosity`'s interface. seed: the initial weights (the global RNG is left as it was)."""
 
-    module = "icm"
+    NAME, module = "ICM", "icm"
 
     def __init__(self, config: CuriosityConfig, obs_dim: int = 200, seed: int = 0, n_actions: int = 3):
         self.config, self.n_actions, self.beta = config, int(n_actions), float(config.icm_beta)
@@ -98,19 +95,6 @@ class ICM(SavesStateDict):
         self.optimizer.step()
         return loss.item()
 
-    def state_dict(self) -> dict:
-        """{"module": "icm", "nets": encoder, inverse and forward weights, "optimizer"} (copies)."""
-        return {"module": self.module,
-                "nets": {k: v.detach().clone() for k, v in self.nets.state_dict().items()},
-                "optimizer": copy.deepcopy(self.optimizer.state_dict())}
-
-    def load_state_dict(self, state: dict, source: str = "the state dict") -> None:
-        """Restore `state_dict()`; ValueError naming `source` if it is another module's or
-        another size's."""
-        check_module_state(state, self.module, source)
-        try:
-            self.nets.load_state_dict(state["nets"])
-            self.optimizer.load_state_dict(state["optimizer"])
-        except (KeyError, RuntimeError, ValueError) as error:
-            raise ValueError(f"{source} holds no ICM of these layer sizes "
-                             f"({type(error).__name__}).") from None
+    def parts(self) -> dict:
+        """What its state dict holds (`rnd.StateOfParts`)."""
+        return {"nets": self.nets, "optimizer": self.optimizer}

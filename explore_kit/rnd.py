@@ -30,13 +30,42 @@ from .agent import MLP, SavesStateDict
 from .config import CuriosityConfig
 
 
-class RND(SavesStateDict):
+class StateOfParts(SavesStateDict):
+    """`state_dict` / `load_state_dict` of a curiosity module made of parts (nets and an
+    optimizer, each with its own state dict), tagged with the module's name, `self.module`
+    ("rnd", "icm"), so that a checkpoint of another module is refused. `NAME` names it in errors."""
+
+    NAME = "curiosity module"
+
+    def parts(self) -> dict:
+        raise NotImplementedError
+
+    def state_dict(self) -> dict:
+        """{"module": its name, one entry per part} (copies)."""
+        return {"module": self.module,
+                **{name: copy.deepcopy(part.state_dict()) for name, part in self.parts().items()}}
+
+    def load_state_dict(self, state: dict, source: str = "the state dict") -> None:
+        """Restore `state_dict()`; ValueError naming `source` if it is another module's or
+        another size's."""
+        check_module_state(state, self.module, source)
+        try:
+            for name, part in self.parts().items():
+                part.load_state_dict(state[name])
+        except (KeyError, RuntimeError, ValueError) as error:
+            raise ValueError(f"{source} holds no {self.NAME} of these layer sizes "
+                             f"({type(error).__name__}).") from None
+
+
+class RND(StateOfParts):
     """The RND bonus and the training of its predictor, with `Curiosity`'s interface.
 
     config: CuriosityConfig (hidden_sizes, feature_size, learning_rate). seed: seeds the
     generator of both networks' initial weights (the global RNG is not touched). n_actions is
     accepted for the common interface; RND does not look at the action.
     """
+
+    NAME = "RND module"
 
     module = "rnd"
 
@@ -72,24 +101,9 @@ class RND(SavesStateDict):
         self.optimizer.step()
         return loss.item()
 
-    def state_dict(self) -> dict:
-        """{"module": "rnd", "target", "predictor": state_dicts, "optimizer": Adam's} (copies)."""
-        return {"module": self.module,
-                "target": {k: v.clone() for k, v in self.target.state_dict().items()},
-                "predictor": {k: v.detach().clone() for k, v in self.predictor.state_dict().items()},
-                "optimizer": copy.deepcopy(self.optimizer.state_dict())}
-
-    def load_state_dict(self, state: dict, source: str = "the state dict") -> None:
-        """Restore `state_dict()`; ValueError naming `source` if it is another module's or
-        another size's."""
-        check_module_state(state, self.module, source)
-        try:
-            self.target.load_state_dict(state["target"])
-            self.predictor.load_state_dict(state["predictor"])
-            self.optimizer.load_state_dict(state["optimizer"])
-        except (KeyError, RuntimeError, ValueError) as error:
-            raise ValueError(f"{source} holds no RND module of layer sizes "
-                             f"{self.predictor.sizes} ({type(error).__name__}).") from None
+    def parts(self) -> dict:
+        """What its state dict holds (`StateOfParts`)."""
+        return {"target": self.target, "predictor": self.predictor, "optimizer": self.optimizer}
 
 
 def check_module_state(state, module: str, source: str) -> None:

@@ -86,6 +86,17 @@ def _choice_error(answer, choices) -> str | None:
     return None
 
 
+def _prediction(answer, choices, measured: str, source: str) -> tuple[bool, str]:
+    """A predicted word (one of `choices`) against what was measured; `source` says who
+    measured it ("the experiment says")."""
+    error = _choice_error(answer, choices)
+    if error:
+        return False, error
+    if answer != measured:
+        return False, f"you predicted {answer!r}; {source} {measured!r}"
+    return True, f"{source} {measured!r}"
+
+
 def _is_int(x) -> bool:
     return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
 
@@ -392,12 +403,7 @@ def check_ex_03_1(answer, tolerance: float = 0.05):
 @exercise_check
 def check_ex_03_2(answer, measured: str):
     """The prediction "dqn", "double" or "not decided" against the experiment's verdict."""
-    error = _choice_error(answer, ("dqn", "double", "not decided"))
-    if error:
-        return False, error
-    if answer != measured:
-        return False, f"you predicted {answer!r}; the experiment says {measured!r}"
-    return True, f"the experiment says {measured!r} too"
+    return _prediction(answer, ("dqn", "double", "not decided"), measured, "the experiment says")
 
 
 @exercise_check
@@ -534,12 +540,7 @@ def check_ex_05_2(answer, train_runs: dict, random_max_steps: int):
 @exercise_check
 def check_ex_05_3(prediction, observed: str):
     """"identical", "similar" or "different" against what the two runs did."""
-    error = _choice_error(prediction, ("identical", "similar", "different"))
-    if error:
-        return False, error
-    if prediction != observed:
-        return False, f"you predicted {prediction!r}; the runs are {observed!r}"
-    return True, f"the runs are {observed!r}"
+    return _prediction(prediction, ("identical", "similar", "different"), observed, "the runs are")
 
 
 @exercise_check

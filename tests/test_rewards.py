@@ -13,6 +13,7 @@ from explore_kit.config import AgentConfig, CuriosityConfig, paper, quick
 from explore_kit.memory import StackedQPolicy, StudyEnv, load_q_policy
 from explore_kit.rewards import IntrinsicNormalizer, RunningMeanStd
 from explore_kit.train import Learner, Run, beyond_paper, check_options, evaluate, train
+from test_run_folder import CtrlCAt  # the stand-in recorder that stops a run
 
 
 def tiny(episodes=4, **changes):
@@ -181,26 +182,6 @@ def test_the_defaults_are_the_papers_form():
     cur = CuriosityConfig()
     assert (cur.module, cur.normalize, cur.relabel, paper().memory) == ("forward", "none", False, 1)
     assert beyond_paper(replace(paper(), memory=2), "coverage") == ["reward 'coverage'", "memory 2"]
-
-
-class CtrlCAt:
-    """A stand-in recorder that raises KeyboardInterrupt at step 2 of an episode."""
-
-    def __init__(self, episode):
-        self.episode = episode
-
-    def log_map(self, occ_map, root=""):
-        pass
-
-    def set_lidar(self, beam_angles_rad, max_range_m):
-        pass
-
-    def log_step(self, *, episode, step, **data):
-        if (episode, step) == (self.episode, 2):
-            raise KeyboardInterrupt
-
-    def log_episode(self, row, root=""):
-        pass
 
 
 @pytest.mark.parametrize("reward, curiosity, memory", [

@@ -183,10 +183,13 @@ def _cmd_study(args) -> int:
     """Six arms x N seeds on Map-1, scales swept on Map-1's validation starts, tested on Map-2
     and the real maps (explore_kit.study)."""
     from .study import (DEFAULT_SEEDS, QUICK_SEEDS, QUICK_SWEEP_SEEDS, QUICK_SWEEP_VALUES,
-                        SWEEP_SEEDS, markdown, quick_config, study)
+                        SWEEP_SEEDS, markdown, quick_config, study, study_config)
 
-    config = quick_config() if args.quick else _config(False, args.episodes)
-    if args.quick and args.episodes:
+    if args.quick:
+        config = quick_config()
+    else:
+        config = study_config() if args.preset == "study" else _config(False, None)
+    if args.episodes:
         config = replace(config, episodes=args.episodes)
     seeds = args.seeds or list(QUICK_SEEDS if args.quick else DEFAULT_SEEDS)
     result = study(args.out, arms=args.arms, seeds=seeds, config=config,
@@ -358,6 +361,9 @@ def build_parser() -> argparse.ArgumentParser:
     stu.add_argument("--quick", action="store_true",
                      help="every arm for 4 short episodes, 2 seeds (a smoke test, minutes)")
     stu.add_argument("--seeds", type=_seeds, help="seeds of each arm (default 0-9; --quick 0,1)")
+    stu.add_argument("--preset", choices=("study", "paper"), default="study",
+                     help="study (default): 200 episodes, epsilon decayed over 100; "
+                          "paper: the paper's 1,000 episodes, decayed over 300")
     stu.add_argument("--episodes", type=_positive_int, help="default: the preset's")
     stu.add_argument("--arms", type=_names, default=list(STUDY_ARMS),
                      help=f"arms (default: {','.join(STUDY_ARMS)}; extrinsic is required)")

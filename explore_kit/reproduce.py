@@ -74,12 +74,14 @@ def _done(path: Path) -> bool:
     return path.is_file() and path.with_suffix(".npz").is_file()
 
 
-def evaluate_run(folder, config: TrainConfig, maps=TEST_MAPS) -> None:
-    """Test both selected policies of a finished run from every start of each map's fixed
-    set (the first config.eval_episodes poses); files already written are kept."""
+def evaluate_run(folder, config: TrainConfig, maps=TEST_MAPS, selections=tuple(SELECTION_FILES)) -> None:
+    """Test the selected policies of a finished run (default both, best.pt and best_paper.pt)
+    from every start of each map's fixed set (the first config.eval_episodes poses); files
+    already written are kept."""
     from .memory import load_q_policy
 
-    for selection, name in SELECTION_FILES.items():
+    for selection in selections:
+        name = SELECTION_FILES[selection]
         policy = load_q_policy(Path(folder) / name, n_beams=config.env.n_beams, name=selection)
         for map_name in maps:
             path = selection_results_file(folder, selection, map_name)

@@ -20,8 +20,8 @@ The protocol:
    (the first listed on a tie). Nothing is tuned on Map-2 or the real maps. The sweep's run
    folders stay in out/sweep/ and its scores in sweep.csv / sweep.json.
 2. **Runs**: every arm, at its chosen value, for every seed: `train`, then `reproduce`'s
-   per-run tests (`evaluate_run`: best.pt and best_paper.pt from every fixed start of each test
-   map, in the run's tests/ folder) in out/runs/ARM_seedS/ (one `train` per run: population
+   per-run tests (`evaluate_run` of best.pt, the policy of the best validation check, from
+   every fixed start of each test map, in the run's tests/ folder) in out/runs/ARM_seedS/ (one `train` per run: population
    training does not implement the study's options); the baselines (reflex, frontier) on the same starts in out/baselines/.
 3. **Report** through `compare.report` (the kit's evaluation): per map the mean explored area
    and the IQM over seeds with intervals, each arm against extrinsic and every baseline
@@ -83,13 +83,28 @@ arms pay O(1) per step, so 1 to 100 against the -100 of a collision; coverage pa
 BASELINES = ("reflex", "frontier")
 """Baselines tested beside the arms: the probability of improvement is reported over each."""
 DEFAULT_SEEDS = tuple(range(10))
-SWEEP_SEEDS = (100, 101, 102)
+SWEEP_SEEDS = (100, 101)
 """Seeds of the sweep: none of the study's, so the chosen scale is not fitted to its runs."""
 SWEEP_DIR, RUNS_DIR = "sweep", "runs"
 QUICK_SEEDS = (0, 1)
 QUICK_SWEEP_SEEDS = (100,)
 QUICK_SWEEP_VALUES = 2
 """--quick sweeps the first two values of each arm, one seed each."""
+
+
+STUDY_EPISODES, STUDY_DECAY_EPISODES, STUDY_VALIDATION_EVERY = 200, 100, 20
+
+
+def study_config() -> TrainConfig:
+    """The study's preset: the paper's (`config.paper()`) but 200 episodes, epsilon decayed over
+    the first 100 and a validation check every 20, so that 60 runs and a sweep fit a 2-core
+    machine. In the reference run (epsilon over 300 episodes) the greedy policy's mean Map-1
+    validation area at episode 200 was 20.5 m² (extrinsic) and 19.7 m² (curiosity), against
+    20.2 and 23.6 at episode 1,000 (ten seeds), so the short study can understate a reward that
+    learns slowly. `--preset paper` trains the paper's 1,000 episodes."""
+    base = paper()
+    return replace(base, episodes=STUDY_EPISODES, validation_every=STUDY_VALIDATION_EVERY,
+                   agent=replace(base.agent, epsilon_decay_episodes=STUDY_DECAY_EPISODES))
 
 
 def quick_config() -> TrainConfig:
@@ -150,7 +165,7 @@ def _run_task(task):
     else:
         folder.check_same_run(run_context(config, reward, seed))
     if kind == "train":
-        evaluate_run(out, config, maps)
+        evaluate_run(out, config, maps, selections=("validation",))  # the study compares best.pt
     return str(out)
 
 
@@ -177,7 +192,7 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
           address: str | None = None) -> dict:
     """Sweep, train, test and report every arm (module docstring); returns study.json's content.
 
-    config: the preset (default paper()); sweep_values: how many of each arm's values to sweep
+    config: the preset (default study_config()); sweep_values: how many of each arm's values to sweep
     (None: all); maps: test maps (default reproduce.TEST_MAPS). Finished runs are kept, so a cut
     study goes on where it stopped when called again (overwrite=True starts every run anew).
     """
@@ -185,7 +200,7 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
 
     check_backend(backend, address)
     arms = check_arms(arms)
-    config = config if config is not None else paper()
+    config = config if config is not None else study_config()
     maps = tuple(maps if maps is not None else TEST_MAPS)
     if len(seeds) < 2:
         raise ValueError("The study needs at least 2 seeds per arm for intervals over seeds.")

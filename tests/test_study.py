@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from explore_kit.cli import main
-from explore_kit.config import quick
-from explore_kit.study import ARMS, check_arms, quick_config, study, sweep_dir, validation_score
+from explore_kit.config import paper, quick
+from explore_kit.study import (ARMS, check_arms, quick_config, study, study_config, sweep_dir,
+                               validation_score)
 
 
 def tiny():
@@ -51,6 +52,7 @@ def test_a_small_study_end_to_end(tmp_path):
     assert config["config"]["curiosity"]["scale"] == result["chosen_scales"]["rnd"]
     assert config["config"]["curiosity"]["module"] == "rnd"
     assert (out / "runs" / "rnd_seed0" / "tests" / "best_map2.csv").is_file()
+    assert not (out / "runs" / "rnd_seed0" / "tests" / "best_paper_map2.csv").exists()  # best.pt only
     # The report: the kit's compare rows and the study's table.
     for name in ("study.md", "study.json", "study_iqm.png", "compare.md", "compare.json",
                  "coverage_map2.png", "bars_map2.png", "sweep.json"):
@@ -86,3 +88,14 @@ def test_the_quick_preset_is_a_few_short_episodes():
     config = quick_config()
     assert config.episodes <= 5 and config.env.max_steps <= 60
     assert config.agent.epsilon_decay_episodes < config.episodes
+
+
+def test_the_study_preset_is_the_papers_but_shorter():
+    config, paper_config = study_config(), paper()
+    assert (config.episodes, config.agent.epsilon_decay_episodes, config.validation_every) == (200, 100, 20)
+    # Everything else is the paper's: the same nets, memory, rewards, env and validation starts.
+    assert replace(config, episodes=paper_config.episodes, validation_every=paper_config.validation_every,
+                   agent=replace(config.agent, epsilon_decay_episodes=300)) == paper_config
+    # The sweep scores six checks made after epsilon decayed: episodes 99, 119, ..., 199.
+    checks = range(config.validation_every - 1, config.episodes, config.validation_every)
+    assert [e for e in checks if e + 1 >= config.agent.epsilon_decay_episodes] == list(range(99, 200, 20))

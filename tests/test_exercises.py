@@ -11,9 +11,10 @@ import torch
 
 from explore_kit import exercises as ex
 from explore_kit import sim
-from explore_kit.config import EnvConfig
+from explore_kit.config import CuriosityConfig, EnvConfig
 from explore_kit.env import ExploreEnv
 from explore_kit.maps import load_map
+from explore_kit.rnd import RND
 
 
 def stub(*args, **kwargs):
@@ -125,6 +126,18 @@ HALVES = 0.2 * torch.where(torch.arange(200) < 100, 1.0, -1.0)
 ZIGZAG = 0.1 * torch.where(torch.arange(200) % 2 == 0, 1.0, -1.0)
 
 
+SCANS = np.random.default_rng(5).uniform(0.1, 1.0, (16, 200)).astype(np.float32)
+STUDY_TABLE = [{"map": "map2", "arm": a, "iqm_m2": m, "diff_over_reflex": [d, d - 2.0, d + 2.0],
+                "decided_over_reflex": abs(d) > 2.0}
+               for a, m, d in (("extrinsic", 20.0, -7.0), ("rnd", 24.0, -3.0), ("coverage", 26.5, -0.9))]
+STUDY_TABLE.append({"map": "real/depot", "arm": "rnd", "iqm_m2": 40.0, "diff_over_reflex": [9.0, 8.0, 10.0],
+                    "decided_over_reflex": True})
+
+
+def ref_rnd_reward(f_out, g_out):
+    return ((f_out - g_out) ** 2).mean(axis=1)
+
+
 # (check, a function of an answer -> (passed, message), the reference answer, trivial answers)
 CASES = {
     "00_1": (lambda a: ex.check_ex_00_1(a, "map1"), "map1", [None, 1, "map2"]),
@@ -168,6 +181,12 @@ CASES = {
              float(np.corrcoef([400, 30, 400, 200], [20.0, 6.0, 12.0, 18.0])[0, 1]), [None, 1, 0]),
     "06_3": (lambda a: ex.check_ex_06_3(a, REPORT, BASELINES), ("wall", False),
              [None, (None, None), (1, 1), ("reflex", True), ("wall", True)]),
+    "07_1": (lambda f: ex.check_ex_07_1(f, RND(CuriosityConfig(), seed=0), SCANS), ref_rnd_reward,
+             [stub_none, stub, one, zero, lambda f, g: ((f - g) ** 2).sum(-1), lambda f, g: ((f - g) ** 2).mean()]),
+    "07_2": (ex.check_ex_07_2, lambda r, scale, gamma: scale * r / (1 - gamma),
+             [stub_none, stub, lambda r, s, g: 1.0, lambda r, s, g: s * r, lambda r, s, g: r / (1 - g)]),
+    "07_3": (lambda a: ex.check_ex_07_3(a, STUDY_TABLE), ("coverage", False),
+             [None, (None, None), (1, 1), ("rnd", False), ("coverage", True)]),
 }
 TRIVIAL = [(name, i) for name, (_, _, trivials) in CASES.items() for i in range(len(trivials))]
 

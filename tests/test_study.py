@@ -92,10 +92,11 @@ def test_the_quick_preset_is_a_few_short_episodes():
 
 def test_the_study_preset_is_the_papers_but_shorter():
     config, paper_config = study_config(), paper()
-    assert (config.episodes, config.agent.epsilon_decay_episodes, config.validation_every) == (200, 100, 20)
+    assert (config.episodes, config.agent.epsilon_decay_episodes, config.validation_every,
+            config.eval_episodes) == (200, 100, 20, 20)
     # Everything else is the paper's: the same nets, memory, rewards, env and validation starts.
     assert replace(config, episodes=paper_config.episodes, validation_every=paper_config.validation_every,
-                   agent=replace(config.agent, epsilon_decay_episodes=300)) == paper_config
+                   eval_episodes=paper_config.eval_episodes, agent=replace(config.agent, epsilon_decay_episodes=300)) == paper_config
     # The sweep scores six checks made after epsilon decayed: episodes 99, 119, ..., 199.
     checks = range(config.validation_every - 1, config.episodes, config.validation_every)
     assert [e for e in checks if e + 1 >= config.agent.epsilon_decay_episodes] == list(range(99, 200, 20))

@@ -98,13 +98,15 @@ STUDY_EPISODES, STUDY_DECAY_EPISODES, STUDY_VALIDATION_EVERY, STUDY_TEST_STARTS 
 def study_config() -> TrainConfig:
     """The study's preset: the paper's (`config.paper()`) but 200 episodes, epsilon decayed over
     the first 100, a validation check every 20, and tests from the first 20 of each map's 50
-    fixed starts, so that 60 runs and a sweep fit a 2-core machine. In the reference run (epsilon over 300 episodes) the greedy policy's mean Map-1
-    validation area at episode 200 was 20.5 m² (extrinsic) and 19.7 m² (curiosity), against
-    20.2 and 23.6 at episode 1,000 (ten seeds), so the short study can understate a reward that
-    learns slowly. `--preset paper` trains the paper's 1,000 episodes."""
+    fixed starts, so that 60 runs and a sweep fit a 2-core machine. In the reference run
+    (epsilon over 300 episodes) the greedy policy's mean Map-1 validation area at episode 200
+    was 20.5 m² (extrinsic) and 19.7 m² (curiosity), against 20.2 and 23.6 at episode 1,000
+    (ten seeds), so the short study can understate a reward that learns slowly.
+    `--preset paper` trains the paper's 1,000 episodes."""
     base = paper()
     return replace(base, episodes=STUDY_EPISODES, validation_every=STUDY_VALIDATION_EVERY,
-                   eval_episodes=STUDY_TEST_STARTS, agent=replace(base.agent, epsilon_decay_episodes=STUDY_DECAY_EPISODES))
+                   eval_episodes=STUDY_TEST_STARTS,
+                   agent=replace(base.agent, epsilon_decay_episodes=STUDY_DECAY_EPISODES))
 
 
 def quick_config() -> TrainConfig:

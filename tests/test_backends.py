@@ -4,8 +4,10 @@ the bad inputs of --backend ray (no ray, an address where nothing answers) stop 
 import csv
 import io
 import json
+import re
 import socket
 import sys
+from dataclasses import replace
 
 import pytest
 
@@ -36,6 +38,8 @@ def _without_wall(path):
                 return {k: strip(v) for k, v in value.items() if k not in TIMED_JSON_KEYS}
             return [strip(v) for v in value] if isinstance(value, list) else value
         return json.dumps(strip(json.loads(text)), sort_keys=True)
+    if path.suffix == ".md":  # study.md ends its table with the study's wall time
+        return re.sub(r"wall time [\d.]+ s \(sweep [\d.]+ s\)", "wall time", text)
     return text
 
 
@@ -67,6 +71,28 @@ def test_two_runs_on_a_local_ray_equal_the_local_pool_byte_for_byte_but_wall_s(t
         compared += 1
     runs = {p.parts[0] for p in files if str(p).endswith("log.csv")}
     assert runs == {"curiosity_seed0", "extrinsic_seed0"} and compared > 20
+
+
+def test_a_two_run_study_on_a_local_ray_equals_the_local_pool(tmp_path, monkeypatch):
+    pytest.importorskip("ray")
+    from explore_kit.study import quick_config, study
+
+    args = dict(arms=("extrinsic",), seeds=(0, 1), config=replace(quick_config(), episodes=2),
+                maps=("map2",), baselines=("spin",), jobs=2)
+    for side, backend in (("pool", "local"), ("ray", "ray")):
+        (tmp_path / side).mkdir()
+        monkeypatch.chdir(tmp_path / side)
+        study("study", backend=backend, **args)
+    pool, ray_out = tmp_path / "pool" / "study", tmp_path / "ray" / "study"
+    files = _files(pool)
+    assert set(_files(ray_out)) == set(files)
+    for name, path in files.items():
+        if path.suffix in (".csv", ".json", ".md"):
+            assert _without_wall(ray_out / name) == _without_wall(path), name
+        else:  # checkpoints, policies, figures
+            assert (ray_out / name).read_bytes() == path.read_bytes(), name
+    runs = {p.parts[1] for p in files if str(p).endswith("log.csv")}
+    assert runs == {"extrinsic_seed0", "extrinsic_seed1"}
 
 
 def test_run_tasks_keeps_the_order_of_the_tasks():

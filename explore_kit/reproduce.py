@@ -267,15 +267,20 @@ def git_commit() -> tuple[str | None, bool]:
     return commit, bool(dirty)
 
 
+def invocation_command() -> str:
+    """This process's command line, as the user typed it ("explore-kit study --out ...")."""
+    import sys
+
+    return ("explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
+            else " ".join(sys.argv))
+
+
 def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=None) -> Path:
     """manifest.json: the command, commit (as `git_commit()` returns it when this call began),
     seeds, config, package versions and wall time; every earlier call that worked on the same
     folder (a cut run resumed) in `invocations`, and the commit each run trained at."""
-    import sys
-
     commit, uncommitted = commit if commit is not None else git_commit()
-    command = ("explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
-               else " ".join(sys.argv))
+    command = invocation_command()
     path = out / "manifest.json"
     earlier = []
     if path.is_file():  # a cut run resumed: keep what the earlier calls were

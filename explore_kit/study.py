@@ -198,7 +198,7 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
     (None: all); maps: test maps (default reproduce.TEST_MAPS). Finished runs are kept, so a cut
     study goes on where it stopped when called again (overwrite=True starts every run anew).
     """
-    from .reproduce import TEST_MAPS, git_commit, package_versions
+    from .reproduce import TEST_MAPS, git_commit, invocation_command, package_versions
 
     check_backend(backend, address)
     arms = check_arms(arms)
@@ -230,7 +230,8 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
                       sweep_seeds=list(sweep_seeds), config=config.to_dict(),
                       arms={a: {"reward": ARMS[a].reward, "curiosity": ARMS[a].curiosity,
                                 "scale_field": ARMS[a].scale_field} for a in arms},
-                      commit=commit[0], uncommitted_changes=commit[1], versions=package_versions(),
+                      command=invocation_command(), commit=commit[0],
+                      uncommitted_changes=commit[1], versions=package_versions(),
                       wall_s={"sweep": sweep_s, "runs": runs_s,
                               "total": time.perf_counter() - start})
         (out / "study.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -387,6 +388,9 @@ def markdown(result: dict) -> str:
     parts += ["", f"Seeds {result['seeds']}, sweep seeds {result['sweep_seeds']}, "
               f"{result['config']['episodes']} episodes of at most "
               f"{result['config']['env']['max_steps']} steps; wall time {wall['total']:.0f} s "
-              f"(sweep {wall['sweep']:.0f} s).", "", "## Every comparison (compare.md)", "",
+              f"(sweep {wall['sweep']:.0f} s). Made by `{result.get('command', '?')}` at commit "
+              f"{(result.get('commit') or '?')[:7]}"
+              f"{' with uncommitted changes' if result.get('uncommitted_changes') else ''}.",
+              "", "## Every comparison (compare.md)", "",
               compare_markdown(result["compare"])]
     return "\n".join(parts)

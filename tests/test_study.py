@@ -64,6 +64,8 @@ def test_a_small_study_end_to_end(tmp_path):
     poi = table["rnd"]["poi_over_extrinsic"]
     assert 0 <= poi[1] <= poi[0] <= poi[2] <= 1
     assert "poi_over_reflex" in table["rnd"] and "poi_over_reflex" in table["extrinsic"]
+    made = json.loads((out / "study.json").read_text())
+    assert made["command"] and len(made["commit"] or "0" * 40) == 40 and "versions" in made
     text = (out / "study.md").read_text()
     assert "P(arm > extrinsic)" in text and "P(arm > reflex)" in text and "| rnd | scale |" in text
     # Called again, nothing is trained anew and the table is the same.

@@ -48,49 +48,41 @@ def _files(folder):
             and p.name != ".lock"}
 
 
-def test_two_runs_on_a_local_ray_equal_the_local_pool_byte_for_byte_but_wall_s(tmp_path, monkeypatch):
+def _same_on_pool_and_ray(tmp_path, monkeypatch, call) -> dict:
+    """call(out, backend) in the local pool, then on a local Ray; asserts both folders hold the
+    same files, equal byte for byte but their times; returns the pool's {relative path: path}.
+    The same relative out from two folders, so that the resume commands the runs store are the
+    same too (Ray's local workers start in the caller's folder, as the pool's do)."""
     pytest.importorskip("ray")
-    args = dict(seeds=(0,), config=tiny(), jobs=2, progress=False, maps=("map2",),
-                baselines=("spin",))
-    # The same relative --out from two folders, so that the resume commands the runs store
-    # are the same too (Ray's local workers start in the caller's folder, as the pool's do).
     for side, backend in (("pool", "local"), ("ray", "ray")):
         (tmp_path / side).mkdir()
         monkeypatch.chdir(tmp_path / side)
-        reproduce("rep", backend=backend, **args)
-    pool, ray_out = tmp_path / "pool" / "rep", tmp_path / "ray" / "rep"
-    files = _files(pool)
-    assert set(_files(ray_out)) == set(files)
-    compared = 0
-    for name, path in files.items():
-        other = ray_out / name
-        if path.suffix in (".csv", ".json", ".md"):
-            assert _without_wall(other) == _without_wall(path), name
-        else:  # checkpoints, policies, curves, figures
-            assert other.read_bytes() == path.read_bytes(), name
-        compared += 1
-    runs = {p.parts[0] for p in files if str(p).endswith("log.csv")}
-    assert runs == {"curiosity_seed0", "extrinsic_seed0"} and compared > 20
-
-
-def test_a_two_run_study_on_a_local_ray_equals_the_local_pool(tmp_path, monkeypatch):
-    pytest.importorskip("ray")
-    from explore_kit.study import quick_config, study
-
-    args = dict(arms=("extrinsic",), seeds=(0, 1), config=replace(quick_config(), episodes=2),
-                maps=("map2",), baselines=("spin",), jobs=2)
-    for side, backend in (("pool", "local"), ("ray", "ray")):
-        (tmp_path / side).mkdir()
-        monkeypatch.chdir(tmp_path / side)
-        study("study", backend=backend, **args)
-    pool, ray_out = tmp_path / "pool" / "study", tmp_path / "ray" / "study"
+        call("out", backend)
+    pool, ray_out = tmp_path / "pool" / "out", tmp_path / "ray" / "out"
     files = _files(pool)
     assert set(_files(ray_out)) == set(files)
     for name, path in files.items():
         if path.suffix in (".csv", ".json", ".md"):
             assert _without_wall(ray_out / name) == _without_wall(path), name
-        else:  # checkpoints, policies, figures
+        else:  # checkpoints, policies, curves, figures
             assert (ray_out / name).read_bytes() == path.read_bytes(), name
+    return files
+
+
+def test_two_runs_on_a_local_ray_equal_the_local_pool_byte_for_byte_but_wall_s(tmp_path, monkeypatch):
+    files = _same_on_pool_and_ray(tmp_path, monkeypatch, lambda out, backend: reproduce(
+        out, backend=backend, seeds=(0,), config=tiny(), jobs=2, progress=False, maps=("map2",),
+        baselines=("spin",)))
+    runs = {p.parts[0] for p in files if str(p).endswith("log.csv")}
+    assert runs == {"curiosity_seed0", "extrinsic_seed0"} and len(files) > 20
+
+
+def test_a_two_run_study_on_a_local_ray_equals_the_local_pool(tmp_path, monkeypatch):
+    from explore_kit.study import quick_config, study
+
+    files = _same_on_pool_and_ray(tmp_path, monkeypatch, lambda out, backend: study(
+        out, backend=backend, arms=("extrinsic",), seeds=(0, 1), maps=("map2",), jobs=2,
+        config=replace(quick_config(), episodes=2), baselines=("spin",)))
     runs = {p.parts[1] for p in files if str(p).endswith("log.csv")}
     assert runs == {"extrinsic_seed0", "extrinsic_seed1"}
 

@@ -185,10 +185,12 @@ def _cmd_study(args) -> int:
     from .study import (DEFAULT_SEEDS, QUICK_SEEDS, QUICK_SWEEP_SEEDS, QUICK_SWEEP_VALUES,
                         SWEEP_SEEDS, markdown, quick_config, study, study_config)
 
+    from .config import paper
+
     if args.quick:
         config = quick_config()
     else:
-        config = study_config() if args.preset == "study" else _config(False, None)
+        config = study_config() if args.preset == "study" else paper()
     if args.episodes:
         config = replace(config, episodes=args.episodes)
     seeds = args.seeds or list(QUICK_SEEDS if args.quick else DEFAULT_SEEDS)

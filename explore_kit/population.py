@@ -6,8 +6,11 @@ target sync, log, validation, checkpoints and policies, in a run folder written 
 `train` writes it (so `train(..., resume=True)` resumes a member's folder, and a population
 resumes folders that `train` started). What the runs share is the arithmetic: every tick
 each run takes one env step, and then one `fastnets.StackedMLP` op per layer computes the
-forward and backward passes of all K Q-networks (and of all forward models), one
-`fastnets.StackedAdam` step updates them all.
+forward and backward passes of all K Q-networks (and of all the paper's forward models), one
+`fastnets.StackedAdam` step updates them all. The study's other options (issue 9) ride along:
+a normalised or coverage reward is each run's own arithmetic on its own numbers
+(`train.Learner.stored_reward`), and an RND or ICM module, which has no stacked form, computes
+its reward and takes its update alone, per run, while its Q-networks still batch with the rest.
 
 Same numbers, bit for bit: a run trained in a population writes the same log (all columns
 but wall_s), validation.csv, policies and checkpoints as the same run trained alone
@@ -43,8 +46,10 @@ from .config import TrainConfig, paper
 from .curiosity import action_feature, prediction_error
 from .run_folder import RunFolder
 from .runtime import set_torch_for_small_nets
-from .train import (Run, _context, end_episode, _finish, _open_logs, _restore, _run_folder,
-                    check_reward, check_selection, episode_row, epsilon_at)
+from .agent import Batch
+from .train import (ALL_REWARDS, Run, _context, end_episode, _finish, _open_logs, _restore,
+                    _run_folder, check_reward, check_selection, episode_row, epsilon_at,
+                    uses_curiosity)
 
 
 class PopulationRun(NamedTuple):
@@ -60,6 +65,16 @@ class PopulationRun(NamedTuple):
 # --- what must agree --------------------------------------------------------------------------
 
 
+STACKED_MODULE = "forward"
+"""The curiosity module whose nets a population stacks (the paper's forward model); RND and
+ICM members compute their reward and update alone."""
+
+
+def stacks_curiosity(config: TrainConfig, reward: str) -> bool:
+    """Whether a run's curiosity module joins the population's stacked forward models."""
+    return uses_curiosity(reward) and config.curiosity.module == STACKED_MODULE
+
+
 def _shared(config: TrainConfig, reward: str) -> dict:
     """The settings every member of a population must share: the stacked nets' shapes and
     what the batched update computes with one number for all."""
@@ -68,16 +83,15 @@ def _shared(config: TrainConfig, reward: str) -> dict:
               "agent.batch_size": config.agent.batch_size,
               "agent.loss": config.agent.loss,
               "agent.gamma": config.agent.gamma}
-    if reward == "curiosity":
+    if stacks_curiosity(config, reward):
         shared.update({"curiosity.hidden_sizes": config.curiosity.hidden_sizes,
                        "curiosity.error": config.curiosity.error})
     return shared
 
 
-PAPER_PATH = {"agent.target": "double", "curiosity.module": "forward",
-              "curiosity.normalize": "none", "curiosity.relabel": False, "memory": 1}
-"""The options beyond the paper that a population does not batch: each must have this value
-(train() runs the others)."""
+POPULATION_PATH = {"agent.target": "double", "curiosity.relabel": False, "memory": 1}
+"""The options a population does not implement: each must have this value (train() runs the
+others). Any reward, curiosity module and normalisation is fine."""
 
 
 def _option(config: TrainConfig, name: str):
@@ -90,12 +104,12 @@ def _option(config: TrainConfig, name: str):
 
 def check_population(specs: list[PopulationRun]) -> None:
     """ValueError in one sentence, before anything is trained, if the runs cannot share a
-    population: no runs, a backend other than "fast", an option beyond the paper's path
-    (`PAPER_PATH`), two runs in one folder, or runs that differ in a setting of `_shared`."""
+    population: no runs, a backend other than "fast", an option it does not implement
+    (`POPULATION_PATH`), two runs in one folder, or runs that differ in a setting of `_shared`."""
     if not specs:
         raise ValueError("A population needs at least one run.")
     for spec in specs:
-        check_reward(spec.reward)
+        check_reward(spec.reward, ALL_REWARDS)
         check_selection(spec.config)
         if spec.config.episodes <= 0:
             raise ValueError(f"episodes must be at least 1, got {spec.config.episodes}.")
@@ -103,18 +117,18 @@ def check_population(specs: list[PopulationRun]) -> None:
             raise ValueError(f"Population training stacks the fast backend's flat weights: run "
                              f"{spec.reward} seed {spec.seed} has backend "
                              f"{spec.config.agent.backend!r}, use 'fast'.")
-        for name, paper_value in PAPER_PATH.items():
+        for name, supported in POPULATION_PATH.items():
             value = _option(spec.config, name)
-            if value is not None and value != paper_value:
-                raise ValueError(f"Population training batches the paper's path only: run "
-                                 f"{spec.reward} seed {spec.seed} has {name} {value!r} "
-                                 f"(train it alone with train()).")
+            if value is not None and value != supported:
+                raise ValueError(f"Population training does not implement {name} {value!r} "
+                                 f"(only {supported!r}): train run {spec.reward} seed "
+                                 f"{spec.seed} alone with train().")
     folders = [Path(getattr(s.out_dir, "path", s.out_dir)).resolve()  # a path or a RunFolder
                for s in specs if s.out_dir is not None]
     if len(set(folders)) != len(folders):
         raise ValueError("Two runs of the population share a run folder: give each its own out_dir.")
     reference = _shared(specs[0].config, "extrinsic")
-    curious = [s for s in specs if s.reward == "curiosity"]
+    curious = [s for s in specs if stacks_curiosity(s.config, s.reward)]
     reference_curious = _shared(curious[0].config, "curiosity") if curious else {}
     for spec in specs:
         for key, value in _shared(spec.config, spec.reward).items():
@@ -185,11 +199,10 @@ class Member:
         return self.run.agent.act(self.obs, self.epsilon, self.run.rng)
 
     def store(self, action: int, reward: float, next_obs, terminated: bool, r_int: float) -> None:
-        """Learner's first half: the transition into the replay memory, R = R_ext + scale R_int
-        (R_ext alone without curiosity, r_int NaN)."""
-        total = reward
-        if self.run.curiosity is not None:
-            total = reward + self.config.curiosity.scale * r_int
+        """Learner's first half: the transition into the replay memory with the reward the
+        run's Learner stores (R_ext + scale R_int; R_ext alone without curiosity, r_int NaN;
+        normalised or with coverage where the config says so)."""
+        total = self.run.learner.stored_reward(reward, r_int)
         self.run.buffer.add(self.obs, action, total, next_obs, terminated)
         self.tally.ret_ext += reward
         if not math.isnan(r_int):
@@ -268,7 +281,9 @@ class Population:
         self.q = fastnets.StackedMLP([a.online.layers for a in agents])
         self.q_target = fastnets.StackedMLP([a.target.layers for a in agents])
         self.q_adam = fastnets.StackedAdam([a.optimizer for a in agents], self.q)
-        self.curious = [i for i, m in enumerate(members) if m.run.curiosity is not None]
+        self.curious = [i for i, m in enumerate(members) if stacks_curiosity(m.config, m.spec.reward)]
+        self.alone = [i for i, m in enumerate(members)  # RND, ICM: reward and update per run
+                      if m.run.curiosity is not None and i not in self.curious]
         self.fm = self.fm_adam = None
         if self.curious:
             models = [members[i].run.curiosity for i in self.curious]
@@ -308,9 +323,12 @@ class Population:
         return ended
 
     def _intrinsic_rewards(self, steps) -> list[float]:
-        """Curiosity.intrinsic_reward of every curiosity member's transition, in one forward
-        pass of the stacked forward models (NaN for the extrinsic members)."""
+        """The raw intrinsic reward of every curiosity member's transition: one forward pass of
+        the stacked forward models, each RND or ICM module alone (NaN for the others)."""
         r_int = [math.nan] * len(self.members)
+        for i in self.alone:
+            member = self.members[i]
+            r_int[i] = member.run.curiosity.intrinsic_reward(member.obs, steps[i][0], steps[i][1])
         if not self.curious:
             return r_int
         model = self.members[self.curious[0]].run.curiosity.model
@@ -343,6 +361,9 @@ class Population:
         if self.curious:
             for i, loss in zip(self.curious, self._update_forward_models(batch)):
                 self.members[i].tally.losses_f.append(loss)
+        for i in self.alone:  # the member's own batch, as ReplayBuffer.sample gives it
+            member_batch = Batch(*(batch[name][i] for name in Batch._fields))
+            self.members[i].tally.losses_f.append(self.members[i].run.curiosity.update(member_batch))
 
     def _update_q(self, batch: dict) -> list[float]:
         """DDQNAgent._fast_update of every member at once; returns each one's TD loss."""
@@ -391,9 +412,11 @@ def train_population(config: TrainConfig | None = None, map="map1", runs=(), pro
     each run's log rows of this call, in the order of `runs`.
 
     runs: PopulationRun or tuples (reward, seed, out_dir[, config]); a run's config defaults
-    to `config`. Runs may mix rewards and differ in anything but the settings of `_shared`
-    (observation size, network sizes, batch size, TD loss, gamma, curiosity error) and must
-    use backend "fast"; otherwise ValueError in one sentence before anything is trained.
+    to `config`. Runs may mix rewards (train.ALL_REWARDS), curiosity modules and scales and
+    differ in anything but the settings of `_shared` (observation size, network sizes, batch
+    size, TD loss, gamma; the forward models' sizes and error) and must use backend "fast",
+    the Double DQN target, one scan and no relabelling; otherwise ValueError in one sentence
+    before anything is trained.
     Each run folder is written exactly as `train(config, map, reward, seed, out_dir)` writes
     it. resume=True goes on from each folder's checkpoint (a folder already complete is left
     as it is: no rows); overwrite=True empties the folders first. progress: one bar over all

@@ -225,14 +225,19 @@ class Learner:
             total = total + self.scale * normalized
         return total
 
+    def stored_reward(self, reward: float, r_int: float) -> float:
+        """R_t as the replay memory stores it: R_ext + scale * R_int, R_ext alone without
+        curiosity (r_int NaN), or with the options beyond the paper. Call it once per
+        transition: a normaliser counts every call."""
+        if self.study:
+            return self._stored_reward(reward, r_int)
+        return reward + self.scale * r_int if self.curiosity is not None else reward
+
     def __call__(self, obs, action, reward, next_obs, terminated):
         r_int = math.nan
-        total = reward
         if self.curiosity is not None:
             r_int = self.curiosity.intrinsic_reward(self._scan(obs), action, self._scan(next_obs))
-            total = reward + self.scale * r_int
-        if self.study:
-            total = self._stored_reward(reward, r_int)
+        total = self.stored_reward(reward, r_int)
         self.buffer.add(obs, action, total, next_obs, terminated)
         if len(self.buffer) < self.batch_size:
             return r_int, None, None

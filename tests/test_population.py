@@ -59,6 +59,24 @@ def test_a_mixed_population_writes_what_each_run_writes_alone(tmp_path):
         assert_same_run_folders(tmp_path / "alone" / folder.name, folder)
 
 
+def test_every_study_arm_trains_in_one_population_as_it_trains_alone(tmp_path):
+    """The study's arms beside each other: normalised rewards, RND and ICM (their modules
+    alone, their Q-networks stacked), the coverage reward, and both alone kinds together."""
+    from explore_kit.study import ARMS
+
+    runs = [(ARMS[arm].reward, seed, tmp_path / "pop" / f"{arm}{seed}", ARMS[arm].config(tiny(), value))
+            for arm, value, seed in (("rnd", 10.0, 0), ("icm", 100.0, 1), ("extrinsic", None, 2),
+                                     ("curiosity-normalised", 10.0, 3), ("coverage", 1.0, 4),
+                                     ("curiosity", 100.0, 5), ("rnd", 1.0, 6))]
+    runs.append(("curiosity+coverage", 7, tmp_path / "pop" / "both7", tiny()))
+    rows = train_population(tiny(), runs=runs)
+    for (reward, seed, folder, config), got in zip(runs, rows):
+        alone = train(config, reward=reward, seed=seed, out_dir=tmp_path / "alone" / folder.name,
+                      progress=False)
+        assert exact(got) == exact(alone), folder.name
+        assert_same_run_folders(tmp_path / "alone" / folder.name, folder)
+
+
 def cut_after(monkeypatch, episodes):
     """Ctrl-C right after the checkpoint of episode `episodes` - 1 is written."""
     written = []
@@ -113,7 +131,9 @@ def test_a_population_of_one_is_train_and_resumes_either_way(tmp_path, monkeypat
     (lambda c: replace(c, env=replace(c.env, n_beams=100)), "n_beams"),
     (lambda c: replace(c, curiosity=replace(c.curiosity, hidden_sizes=(32, 32))), "curiosity.hidden_sizes"),
     (lambda c: replace(c, agent=replace(c.agent, backend="torch")), "backend 'torch'"),
-    (lambda c: replace(c, memory=2), "paper's path only: .* memory 2"),
+    (lambda c: replace(c, memory=2), "does not implement memory 2"),
+    (lambda c: replace(c, curiosity=replace(c.curiosity, relabel=True)), "does not implement curiosity.relabel True"),
+    (lambda c: replace(c, agent=replace(c.agent, target="dqn")), "does not implement agent.target 'dqn'"),
 ])
 def test_runs_that_cannot_share_a_stack_are_refused_before_training(tmp_path, change, words):
     runs = [("curiosity", 0, tmp_path / "a", None), ("curiosity", 1, tmp_path / "b", change(tiny()))]

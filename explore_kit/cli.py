@@ -198,7 +198,8 @@ def _cmd_study(args) -> int:
                    sweep_seeds=QUICK_SWEEP_SEEDS if args.quick else SWEEP_SEEDS,
                    sweep_values=QUICK_SWEEP_VALUES if args.quick else None,
                    maps=args.maps, baselines=args.baselines, jobs=args.jobs,
-                   overwrite=args.overwrite, backend=args.backend, address=args.address)
+                   overwrite=args.overwrite, backend=args.backend, address=args.address,
+                   progress=True)
     print(markdown(result).split("\n## Every comparison")[0])
     print(f"\nwall time: {result['wall_s']['total']:.0f} s; results in {args.out} (study.md, "
           f"study.json, study_iqm.png, compare.*, sweep.csv)")

@@ -104,41 +104,50 @@ def evaluate_baseline(out_dir, name: str, map_name, config: TrainConfig) -> Path
     return path
 
 
-def _train_population(args) -> list[str]:
+def train_and_test(config: TrainConfig, runs, progress, overwrite: bool, resume: bool, maps,
+                   commit, command: str, selections=tuple(SELECTION_FILES)) -> list[str]:
     """Training runs as one population in one process (`population.train_population`: their
-    networks stacked, each run's folder as `train` writes it), then each run's tests. A
-    complete run of the same config is kept, an unfinished one is resumed when asked."""
+    networks stacked, each run's folder as `train` writes it), then each run's tests of
+    `selections` on `maps` (none if maps is empty). runs: (reward, seed, folder) or
+    (reward, seed, folder, config), a run's config defaulting to `config`. A complete run of
+    the same config is kept, an unfinished one is resumed when asked; command is printed
+    when a run is cut. Returns the run folders."""
     from .population import PopulationRun, train_population
 
-    config, runs, progress, overwrite, resume, maps, commit, command = args
+    runs = [(run[0], run[1], Path(run[2]), run[3] if len(run) > 3 else config) for run in runs]
     todo = []
-    for reward, seed, out in runs:
-        out = Path(out)
+    for reward, seed, out, run_config in runs:
         folder = RunFolder(out, overwrite=overwrite, resume=resume and (out / CONFIG_FILE).exists(),
                            resume_command=command)
         if not overwrite and folder.is_complete():
-            folder.check_same_run(run_context(config, reward, seed))
+            folder.check_same_run(run_context(run_config, reward, seed))
         else:
-            todo.append(PopulationRun(reward, seed, folder))
+            todo.append(PopulationRun(reward, seed, folder, run_config))
     start = time.perf_counter()
     if todo:
         train_population(config, map="map1", runs=todo, progress=progress)
     train_s = time.perf_counter() - start
-    members = [run_name(spec.reward, spec.seed) for spec in todo]
-    for reward, seed, out in runs:
-        evaluate_run(out, config, maps)
-        if run_name(reward, seed) in members:
-            (Path(out) / MADE_BY_FILE).write_text(json.dumps(
+    members = [str(spec.out_dir.path) for spec in todo]
+    for reward, seed, out, run_config in runs:
+        evaluate_run(out, run_config, maps, selections)
+        if str(out) in members:
+            (out / MADE_BY_FILE).write_text(json.dumps(
                 {"commit": commit[0], "uncommitted_changes": commit[1], "train_s": train_s,
-                 "population": members, "train_and_test_s": time.perf_counter() - start},
-                indent=2) + "\n")
-    return [str(out) for _, _, out in runs]
+                 "population": [Path(m).name for m in members],
+                 "train_and_test_s": time.perf_counter() - start}, indent=2) + "\n")
+    return [str(out) for _, _, out, _ in runs]
 
 
 def populations(out: Path, seeds, jobs: int) -> list[list[tuple]]:
     """The (reward, seed, run folder) of every run, dealt into `jobs` populations (one per
     core) so that each gets as many of the slower curiosity runs as the others."""
     runs = [(reward, seed, run_dir(out, reward, seed)) for reward in REWARDS for seed in seeds]
+    return deal(runs, jobs)
+
+
+def deal(runs: list, jobs: int) -> list[list]:
+    """`runs` dealt round-robin into at most `jobs` non-empty groups, so that every group gets
+    its share of each kind of run when runs come ordered by kind."""
     groups = [runs[i::jobs] for i in range(jobs)]
     return [group for group in groups if group]
 
@@ -151,7 +160,7 @@ def run_context(config: TrainConfig, reward: str, seed: int, map_name="map1") ->
 def _run_task(task) -> str:
     """A pool task: ("population", args) or ("baseline", (out, name, map, config))."""
     kind, args = task
-    return _train_population(args) if kind == "population" else str(evaluate_baseline(*args))
+    return train_and_test(*args) if kind == "population" else str(evaluate_baseline(*args))
 
 
 def default_jobs() -> int:

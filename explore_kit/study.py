@@ -21,8 +21,8 @@ The protocol:
    folders stay in out/sweep/ and its scores in sweep.csv / sweep.json.
 2. **Runs**: every arm, at its chosen value, for every seed: `train`, then `reproduce`'s
    per-run tests (`evaluate_run` of best.pt, the policy of the best validation check, from
-   every fixed start of each test map, in the run's tests/ folder) in out/runs/ARM_seedS/ (one `train` per run: population
-   training does not implement the study's options); the baselines (reflex, frontier) on the same starts in out/baselines/.
+   every fixed start of each test map, in the run's tests/ folder) in out/runs/ARM_seedS/;
+   the baselines (reflex, frontier) on the same starts in out/baselines/.
 3. **Report** through `compare.report` (the kit's evaluation): per map the mean explored area
    and the IQM over seeds with intervals, each arm against extrinsic and every baseline
    (difference paired by start, probability of improvement); out/compare.*, coverage_*.png and
@@ -30,7 +30,10 @@ The protocol:
    [95 % CI], P(arm > extrinsic), P(arm > reflex), P(arm > frontier) per map) and
    study_iqm.png.
 
-Runs go through `backends.run_tasks`, so `--backend ray` spreads them over a cluster.
+The sweep's runs, and then the study's, are dealt into `jobs` populations (one per core:
+`reproduce.train_and_test`, `population.train_population`; every arm can share one, each run's
+folder byte for byte what `train` alone writes). Populations and baselines go through
+`backends.run_tasks`, so `--backend ray` spreads them over a cluster (`--jobs` as its CPUs).
 `quick_config()` and `QUICK_*` make `--quick` a smoke test of every arm in a few episodes.
 """
 
@@ -142,33 +145,25 @@ def run_dir(out, arm: str, seed: int) -> Path:
 
 
 def _run_task(task):
-    """("sweep", args): one sweep run, trained only; ("train", args): one run of an arm,
-    trained then tested with reproduce's per-run files; ("baseline", args): reproduce's."""
+    """("population", args): `reproduce.train_and_test(*args)`, training runs as one
+    population then testing them; ("baseline", args): `reproduce.evaluate_baseline(*args)`."""
+    from .reproduce import evaluate_baseline, train_and_test
+
     kind, args = task
-    if kind == "baseline":
-        from .reproduce import evaluate_baseline
+    return train_and_test(*args) if kind == "population" else str(evaluate_baseline(*args))
 
-        return str(evaluate_baseline(*args))
-    config, reward, seed, out, overwrite, maps, commit = args
-    from .reproduce import MADE_BY_FILE, evaluate_run, run_context
-    from .run_folder import RunFolder
-    from .train import train
 
-    out = Path(out)
-    folder = RunFolder(out, overwrite=overwrite, resume=(out / "config.json").exists(),
-                       resume_command=f"the same explore-kit study call ({out})")
-    start = time.perf_counter()
-    if overwrite or not folder.is_complete():
-        train(config, map="map1", reward=reward, seed=seed, out_dir=folder, progress=False)
-        if kind == "train":
-            (out / MADE_BY_FILE).write_text(json.dumps(
-                {"commit": commit[0], "uncommitted_changes": commit[1],
-                 "train_s": time.perf_counter() - start}, indent=2) + "\n")
-    else:
-        folder.check_same_run(run_context(config, reward, seed))
-    if kind == "train":
-        evaluate_run(out, config, maps, selections=("validation",))  # the study compares best.pt
-    return str(out)
+def population_tasks(runs, config: TrainConfig, jobs: int, overwrite: bool, maps, commit,
+                     progress: bool) -> list[tuple]:
+    """The study's runs, (reward, seed, folder, config) ordered by arm, dealt into `jobs`
+    population tasks; with maps, each run's best.pt is tested after training (the study
+    compares best.pt), without, nothing is (the sweep)."""
+    from .reproduce import deal
+
+    command = "the same explore-kit study call"
+    return [("population", (config, group, i if progress else False, overwrite, True, tuple(maps),
+                            commit, command, ("validation",)))
+            for i, group in enumerate(deal(list(runs), jobs))]
 
 
 def validation_score(folder, config: TrainConfig) -> tuple[float, int]:
@@ -191,19 +186,21 @@ def validation_score(folder, config: TrainConfig) -> tuple[float, int]:
 def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: TrainConfig | None = None,
           sweep_seeds=SWEEP_SEEDS, sweep_values: int | None = None, maps=None, baselines=BASELINES,
           jobs: int | None = None, overwrite: bool = False, backend: str = "local",
-          address: str | None = None) -> dict:
+          address: str | None = None, progress: bool = False) -> dict:
     """Sweep, train, test and report every arm (module docstring); returns study.json's content.
 
     config: the preset (default study_config()); sweep_values: how many of each arm's values to sweep
-    (None: all); maps: test maps (default reproduce.TEST_MAPS). Finished runs are kept, so a cut
-    study goes on where it stopped when called again (overwrite=True starts every run anew).
+    (None: all); maps: test maps (default reproduce.TEST_MAPS); jobs: populations (default one
+    per core); progress: one bar per population. Finished runs are kept, so a cut study goes on
+    where it stopped when called again (overwrite=True starts every run anew).
     """
-    from .reproduce import TEST_MAPS, git_commit, invocation_command, package_versions
+    from .reproduce import TEST_MAPS, default_jobs, git_commit, invocation_command, package_versions
 
     check_backend(backend, address)
     arms = check_arms(arms)
     config = config if config is not None else study_config()
     maps = tuple(maps if maps is not None else TEST_MAPS)
+    jobs = jobs or default_jobs()
     if len(seeds) < 2:
         raise ValueError("The study needs at least 2 seeds per arm for intervals over seeds.")
     out = Path(out_dir)
@@ -216,12 +213,11 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
         start = time.perf_counter()
         commit = git_commit()
         chosen, sweep_rows = _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite,
-                                    backend, address)
+                                    backend, address, progress)
         sweep_s = time.perf_counter() - start
-        tasks = []
-        for arm, seed in ((a, s) for a in arms for s in seeds):
-            tasks.append(("train", (ARMS[arm].config(config, chosen.get(arm)), ARMS[arm].reward,
-                                    seed, run_dir(out, arm, seed), overwrite, maps, commit)))
+        runs = [(ARMS[arm].reward, seed, run_dir(out, arm, seed), ARMS[arm].config(config, chosen.get(arm)))
+                for arm in arms for seed in seeds]
+        tasks = population_tasks(runs, config, jobs, overwrite, maps, commit, progress)
         tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
         run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
         runs_s = time.perf_counter() - start - sweep_s
@@ -241,15 +237,17 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
         lock.release()
 
 
-def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, backend, address):
+def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, backend, address,
+           progress=False):
     """Train every sweep run, score each on Map-1's validation starts; ({arm: value}, rows)."""
     from .logs import format_row
+    from .reproduce import git_commit
 
     plan = [(arm, value, seed) for arm in arms if ARMS[arm].scale_field
             for value in ARMS[arm].sweep[:sweep_values] for seed in sweep_seeds]
-    tasks = [("sweep", (ARMS[arm].config(config, value), ARMS[arm].reward, seed,
-                        sweep_dir(out, arm, value, seed), overwrite, (), (None, False)))
-             for arm, value, seed in plan]
+    runs = [(ARMS[arm].reward, seed, sweep_dir(out, arm, value, seed), ARMS[arm].config(config, value))
+            for arm, value, seed in plan]
+    tasks = population_tasks(runs, config, jobs, overwrite, (), git_commit(), progress)
     run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
     rows = []
     for arm, value, seed in plan:

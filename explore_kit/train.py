@@ -67,8 +67,8 @@ def uses_coverage(reward: str) -> bool:
 
 def beyond_paper(config: TrainConfig, reward: str) -> list[str]:
     """The options of a run that are not the paper's form (issue 9), e.g. ["reward 'coverage'",
-    "curiosity.module 'rnd'"]; empty for every run the kit trained before. Population
-    training does not implement them and can refuse a run for which this is not empty."""
+    "curiosity.module 'rnd'"]; empty for every run the kit trained before (the paper's
+    protocol compares only runs for which it is)."""
     from .config import CuriosityConfig
 
     found = [f"reward {reward!r}"] if reward not in REWARDS else []

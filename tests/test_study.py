@@ -10,6 +10,12 @@ from explore_kit.cli import main
 from explore_kit.config import paper, quick
 from explore_kit.study import (ARMS, check_arms, quick_config, study, study_config, sweep_dir,
                                validation_score)
+from explore_kit.train import train
+
+
+def without_wall_time(path):
+    """A CSV's lines without their last column (wall_s), the one allowed to differ."""
+    return [line.rsplit(",", 1)[0] for line in path.read_text().splitlines()]
 
 
 def tiny():
@@ -52,6 +58,15 @@ def test_a_small_study_end_to_end(tmp_path):
     assert config["config"]["curiosity"]["scale"] == result["chosen_scales"]["rnd"]
     assert config["config"]["curiosity"]["module"] == "rnd"
     assert (out / "runs" / "rnd_seed0" / "tests" / "best_map2.csv").is_file()
+    # With jobs=1, one population of all four runs; each folder is what train() alone writes.
+    made_by = json.loads((out / "runs" / "rnd_seed1" / "made_by.json").read_text())
+    assert made_by["population"] == ["extrinsic_seed0", "extrinsic_seed1", "rnd_seed0", "rnd_seed1"]
+    alone = tmp_path / "alone"
+    train(ARMS["rnd"].config(tiny(), result["chosen_scales"]["rnd"]), reward="curiosity", seed=1,
+          out_dir=alone, progress=False)
+    for name in ("log.csv", "validation.csv"):
+        assert without_wall_time(alone / name) == without_wall_time(out / "runs" / "rnd_seed1" / name)
+    assert (alone / "best.pt").read_bytes() == (out / "runs" / "rnd_seed1" / "best.pt").read_bytes()
     assert not (out / "runs" / "rnd_seed0" / "tests" / "best_paper_map2.csv").exists()  # best.pt only
     # The report: the kit's compare rows and the study's table.
     for name in ("study.md", "study.json", "study_iqm.png", "compare.md", "compare.json",

@@ -42,11 +42,11 @@ import torch
 import torch.nn.functional as F
 
 from . import fastnets
+from .agent import Batch
 from .config import TrainConfig, paper
 from .curiosity import action_feature, prediction_error
 from .run_folder import RunFolder
 from .runtime import set_torch_for_small_nets
-from .agent import Batch
 from .train import (ALL_REWARDS, Run, _context, end_episode, _finish, _open_logs, _restore,
                     _run_folder, check_reward, check_selection, episode_row, epsilon_at,
                     uses_curiosity)

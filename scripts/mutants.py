@@ -34,8 +34,8 @@ MUTANTS = [
      "            act = lambda obs: run.agent.act(obs, epsilon, run.rng)",
      "            act = lambda obs: run.agent.act(obs, 0.0, run.rng)"),
     ("drop the intrinsic reward from the stored reward", "explore_kit/train.py",
-     "            total = reward + self.scale * r_int",
-     "            total = reward"),
+     "        return reward + self.scale * r_int if self.curiosity is not None else reward",
+     "        return reward"),
 ]
 
 

@@ -462,6 +462,7 @@ TARGETS = {
     "ours_vs_sb3": (">=", 1.5),
     "rerun_overhead_pct": ("<=", 10),
     "frontier_steps_per_s": (">=", 200),
+    "population_steps_per_s_per_core": (">=", 1500),
     "checkpoint_overhead_pct": ("<=", 5),
 }
 

@@ -6,9 +6,9 @@ differential-drive robot with a 200-beam LiDAR learns to explore a map it has ne
 
 import gymnasium as _gym
 
-from .config import AgentConfig, CuriosityConfig, EnvConfig, TrainConfig, paper, quick
-from .env import ExploreEnv
-from .maps import OccupancyMap, builtin_map_names, load_map
+from explore_kit.config import AgentConfig, CuriosityConfig, EnvConfig, TrainConfig, paper, quick
+from explore_kit.world.env import ExploreEnv
+from explore_kit.world.maps import OccupancyMap, builtin_map_names, load_map
 
 __version__ = "0.1.0"
 
@@ -18,4 +18,4 @@ __all__ = [
 ]
 
 if "ExploreKit-v0" not in _gym.registry:
-    _gym.register(id="ExploreKit-v0", entry_point="explore_kit.env:ExploreEnv")
+    _gym.register(id="ExploreKit-v0", entry_point="explore_kit.world.env:ExploreEnv")

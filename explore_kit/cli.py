@@ -8,7 +8,7 @@ from dataclasses import replace
 
 
 def _cmd_bench(args) -> int:
-    from . import bench
+    from explore_kit.experiments import bench
 
     bench.main(json_path=args.json, quick=args.quick)
     return 0
@@ -18,7 +18,7 @@ def _cmd_demo(args) -> int:
     """Drive the robot with random actions on a map and print what it explored."""
     import numpy as np
 
-    from .env import ExploreEnv
+    from explore_kit.world.env import ExploreEnv
 
     env = ExploreEnv(args.map)
     rng = np.random.default_rng(args.seed)
@@ -36,7 +36,7 @@ def _cmd_demo(args) -> int:
 
 
 def _config(quick: bool, episodes: int | None = None):
-    from .config import paper, quick as quick_preset
+    from explore_kit.config import paper, quick as quick_preset
 
     config = quick_preset() if quick else paper()
     return config if episodes is None else replace(config, episodes=episodes)
@@ -46,15 +46,15 @@ def _check_recording_path(path):
     """Refuse a recording path that cannot be written, before any training starts."""
     if path is None:
         return None
-    from .recording import check_recording_path
+    from explore_kit.show.recording import check_recording_path
 
     return check_recording_path(path)
 
 
 def _recorder(path, blueprint="default", **properties):
     """A Recorder for `path` whose properties say what made it (kit version and the rest)."""
-    from . import __version__
-    from .recording import Recorder
+    from explore_kit import __version__
+    from explore_kit.show.recording import Recorder
 
     return Recorder(path, properties={"kit_version": __version__, **properties},
                     blueprint=blueprint)
@@ -80,9 +80,9 @@ def _continued_recording(path):
 
 
 def _cmd_train(args) -> int:
-    from .run_folder import RunFolder
-    from .runtime import set_torch_for_small_nets
-    from .train import train
+    from explore_kit.store.run_folder import RunFolder
+    from explore_kit.learn.runtime import set_torch_for_small_nets
+    from explore_kit.learn.train import train
 
     set_torch_for_small_nets()
     config = _config(args.quick, args.episodes)
@@ -111,8 +111,8 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_evaluate(args) -> int:
-    from .runtime import set_torch_for_small_nets
-    from .train import evaluate
+    from explore_kit.learn.runtime import set_torch_for_small_nets
+    from explore_kit.learn.train import evaluate
 
     set_torch_for_small_nets()
     config = _config(args.quick)
@@ -136,7 +136,7 @@ def _cmd_evaluate(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from .reproduce import reproduce, summary_table
+    from explore_kit.experiments.reproduce import reproduce, summary_table
 
     config = _config(args.quick, args.episodes)
     rrd = _check_recording_path(args.rrd) if args.rrd else None
@@ -164,7 +164,7 @@ def _cmd_reproduce(args) -> int:
 
 def _cmd_compare(args) -> int:
     """Every policy from the same fixed starts of each map: table, CSV, JSON and figures."""
-    from .compare import compare, markdown
+    from explore_kit.evaluate.compare import compare, markdown
 
     config = _config(args.quick).env
     result = compare(args.policies, args.maps, episodes=args.episodes, out_dir=args.out,
@@ -181,11 +181,11 @@ STUDY_ARMS = ("extrinsic", "curiosity", "curiosity-normalised", "rnd", "icm", "c
 
 def _cmd_study(args) -> int:
     """Six arms x N seeds on Map-1, scales swept on Map-1's validation starts, tested on Map-2
-    and the real maps (explore_kit.study)."""
-    from .study import (DEFAULT_SEEDS, QUICK_SEEDS, QUICK_SWEEP_SEEDS, QUICK_SWEEP_VALUES,
+    and the real maps (explore_kit.experiments.study)."""
+    from explore_kit.experiments.study import (DEFAULT_SEEDS, QUICK_SEEDS, QUICK_SWEEP_SEEDS, QUICK_SWEEP_VALUES,
                         SWEEP_SEEDS, markdown, quick_config, study, study_config)
 
-    from .config import paper
+    from explore_kit.config import paper
 
     if args.quick:
         config = quick_config()
@@ -268,7 +268,7 @@ def _cmd_baseline(args) -> int:
     """A random policy's episode steps and explored area: the numbers in the maps' descriptions."""
     import numpy as np
 
-    from .train import random_policy_baseline
+    from explore_kit.learn.train import random_policy_baseline
 
     config = _config(False)
     config = replace(config, random_start=args.random_start)
@@ -429,7 +429,7 @@ def _os_error_message(err: OSError, args) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .run_folder import FolderInUseError
+    from explore_kit.store.run_folder import FolderInUseError
 
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)

@@ -78,9 +78,9 @@ class AgentConfig:
     """Episodes over which epsilon falls linearly from start to end (not in the paper)."""
     backend: str = "fast"
     """How the networks are trained (not in the paper): "torch" (nn.Sequential, autograd,
-    torch.optim.Adam: the code to read) or "fast" (explore_kit.fastnets: flat weights, a
+    torch.optim.Adam: the code to read) or "fast" (explore_kit.learn.fast.flat_nets: flat weights, a
     hand-written backward pass, faster per update). Same initial weights and the same numbers
-    up to float32 rounding (explore_kit.fastnets); "fast" trained the reference run in results/."""
+    up to float32 rounding (explore_kit.learn.fast.flat_nets); "fast" trained the reference run in results/."""
     target: str = "double"
     """The TD target of every update: "double" (Double DQN, Eq. 7, the paper's) or "dqn"
     (DQN, Eq. 6: the target net both picks and values the next action; for comparison,
@@ -105,15 +105,15 @@ class CuriosityConfig:
     # --- beyond the paper (issue 9, the curiosity study); the defaults are the paper's form ---
     module: str = "forward"
     """Which curiosity pays the intrinsic reward (not in the paper): "forward" (the paper's
-    forward model on the scan, explore_kit.curiosity), "rnd" (random network distillation,
-    Burda et al. 2019, explore_kit.rnd) or "icm" (the whole Intrinsic Curiosity Module of
-    Pathak et al. 2017 with its inverse model and learned features, explore_kit.icm)."""
+    forward model on the scan, explore_kit.learn.curiosity), "rnd" (random network distillation,
+    Burda et al. 2019, explore_kit.learn.rnd) or "icm" (the whole Intrinsic Curiosity Module of
+    Pathak et al. 2017 with its inverse model and learned features, explore_kit.learn.icm)."""
     normalize: str = "none"
     """How the intrinsic reward is normalised before scaling (not in the paper): "none" (the
     paper: r_int as the module measures it), "std" (divided by a running standard deviation
     of the discounted intrinsic return, as Burda et al. 2019) or "centred" (its running mean
     subtracted first, so a familiar transition pays less than zero and the reward stops
-    being a survival bonus). explore_kit.rewards.IntrinsicNormalizer."""
+    being a survival bonus). explore_kit.learn.rewards.IntrinsicNormalizer."""
     relabel: bool = False
     """False (the paper, as the kit always did): the stored reward r_ext + scale * r_int is
     computed once, when the transition is collected, and never refreshed. True: the replay
@@ -158,7 +158,7 @@ class TrainConfig:
     memory: int = 1
     """Observation memory [scans]: the Q-network sees the last `memory` scans stacked, oldest
     first, memory x n_beams inputs (the first scan of an episode repeated to fill the stack).
-    1 is the paper's single scan; more is not in the paper (explore_kit.memory)."""
+    1 is the paper's single scan; more is not in the paper (explore_kit.world.stacking)."""
     env: EnvConfig = field(default_factory=EnvConfig)
     agent: AgentConfig = field(default_factory=AgentConfig)
     curiosity: CuriosityConfig = field(default_factory=CuriosityConfig)

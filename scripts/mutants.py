@@ -21,19 +21,19 @@ ROOT = Path(__file__).resolve().parent.parent
 TESTS = ["tests/test_protocol.py", "tests/test_train.py"]
 
 MUTANTS = [
-    ("never sync the target net in training", "explore_kit/train.py",
+    ("never sync the target net in training", "explore_kit/learn/train.py",
      "        run.agent.sync_target()",
      "        pass"),
-    ("save best.pt after every episode", "explore_kit/train.py",
+    ("save best.pt after every episode", "explore_kit/learn/train.py",
      "    folder.log_episode(row)",
      "    folder.log_episode(row); folder.save_policy(BEST_FILE, run.agent)"),
-    ("store a truncated episode as terminal", "explore_kit/train.py",
+    ("store a truncated episode as terminal", "explore_kit/learn/train.py",
      "            r_int, loss_q, loss_f = learner(obs, action, reward, next_obs, terminated)",
      "            r_int, loss_q, loss_f = learner(obs, action, reward, next_obs, terminated or truncated)"),
-    ("train with epsilon 0", "explore_kit/train.py",
+    ("train with epsilon 0", "explore_kit/learn/train.py",
      "            act = lambda obs: run.agent.act(obs, epsilon, run.rng)",
      "            act = lambda obs: run.agent.act(obs, 0.0, run.rng)"),
-    ("drop the intrinsic reward from the stored reward", "explore_kit/train.py",
+    ("drop the intrinsic reward from the stored reward", "explore_kit/learn/train.py",
      "        return reward + self.scale * r_int if self.curiosity is not None else reward",
      "        return reward"),
 ]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from explore_kit.maps import OccupancyMap
+from explore_kit.world.maps import OccupancyMap
 
 
 def square_room(inner_cells: int = 16, resolution_m: float = 0.25, start=None) -> OccupancyMap:

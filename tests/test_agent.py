@@ -8,12 +8,12 @@ import torch
 import torch.nn.functional as F
 from torch.nn.utils import parameters_to_vector
 
-from explore_kit.agent import (
+from explore_kit.learn.agent import (
     MLP, Batch, DDQNAgent, QNetwork, ReplayBuffer, double_dqn_target, dqn_target, load_policy,
     q_network_sizes, td_loss,
 )
 from explore_kit.config import AgentConfig
-from explore_kit.fastnets import FlatMLP
+from explore_kit.learn.fast.flat_nets import FlatMLP
 
 
 GAMMA = 0.99
@@ -367,7 +367,7 @@ def test_save_then_load_policy_and_agent_roundtrip(tmp_path, saved_with, loaded_
 
 
 def test_the_reference_runs_checkpoints_load_with_both_backends():
-    from explore_kit.reference import has_reference, policy_path
+    from explore_kit.store.reference import has_reference, policy_path
 
     if not has_reference():
         pytest.skip("results/ holds no reference run")

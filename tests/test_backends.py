@@ -12,8 +12,8 @@ from dataclasses import replace
 import pytest
 
 from explore_kit import cli
-from explore_kit.backends import BackendError, check_backend, run_tasks
-from explore_kit.reproduce import reproduce
+from explore_kit.experiments.executors import BackendError, check_backend, run_tasks
+from explore_kit.experiments.reproduce import reproduce
 
 from test_reproduce import tiny
 
@@ -78,7 +78,7 @@ def test_two_runs_on_a_local_ray_equal_the_local_pool_byte_for_byte_but_wall_s(t
 
 
 def test_a_two_run_study_on_a_local_ray_equals_the_local_pool(tmp_path, monkeypatch):
-    from explore_kit.study import quick_config, study
+    from explore_kit.experiments.study import quick_config, study
 
     files = _same_on_pool_and_ray(tmp_path, monkeypatch, lambda out, backend: study(
         out, backend=backend, arms=("extrinsic",), seeds=(0, 1), maps=("map2",), jobs=2,

@@ -3,16 +3,16 @@ import math
 import numpy as np
 import pytest
 
-from explore_kit.baselines import (BASELINES, FrontierPolicy, RandomPolicy, WallFollowerPolicy,
+from explore_kit.evaluate.baselines import (BASELINES, FrontierPolicy, RandomPolicy, WallFollowerPolicy,
                                    make_baseline)
 from explore_kit.config import EnvConfig
-from explore_kit.env import ExploreEnv
-from explore_kit.evaluation import load_start_set, run_test_episode
-from explore_kit.frontier import (FREE, OCCUPIED, UNKNOWN, ExplorationGrid, Footprint,
+from explore_kit.world.env import ExploreEnv
+from explore_kit.evaluate.protocol import load_start_set, run_test_episode
+from explore_kit.evaluate.frontier import (FREE, OCCUPIED, UNKNOWN, ExplorationGrid, Footprint,
                                   clearance_m, frontier_cells, nearest_goal_path, plan_to_frontier,
                                   plan_to_point, plan_to_room, predict_poses)
-from explore_kit.maps import OccupancyMap
-from explore_kit.sim import FORWARD, LEFT, RIGHT
+from explore_kit.world.maps import OccupancyMap
+from explore_kit.world.sim import FORWARD, LEFT, RIGHT
 from conftest import square_room
 
 
@@ -31,7 +31,7 @@ TWO_ROOMS_START = (1.5, 1.25, math.pi)  # lower left room, facing the left wall
 def wall_ranges(distance_m: float, config: EnvConfig) -> np.ndarray:
     """The scan (fractions of the maximum range) of a robot facing a straight wall
     `distance_m` [m] ahead, with nothing else in sight: worked out, not simulated."""
-    from explore_kit.sim import beam_angles_rad
+    from explore_kit.world.sim import beam_angles_rad
 
     angles = beam_angles_rad(config)
     with np.errstate(divide="ignore"):

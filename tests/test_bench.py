@@ -3,7 +3,7 @@ null with its reason; the checkpoint share is timed inside a run with a run fold
 
 import math
 
-from explore_kit import bench
+from explore_kit.experiments import bench
 
 
 def test_median_and_spread_of_rounds():
@@ -31,7 +31,7 @@ def test_env_and_engine_in_turns():
 
 
 def test_checkpoint_share_is_timed_inside_a_run_and_the_method_is_restored():
-    from explore_kit.run_folder import RunFolder
+    from explore_kit.store.run_folder import RunFolder
 
     original = RunFolder.save_checkpoint
     ckpt = bench.checkpoint_overhead(episodes=4, blocks=2)

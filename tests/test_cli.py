@@ -68,7 +68,7 @@ def test_existing_run_and_bad_recording_path_are_refused_before_training(tmp_pat
 
 
 def test_reproduce_records_both_policies_with_the_side_by_side_layout(tmp_path, capsys):
-    from explore_kit.recording import recording_properties, roots_in
+    from explore_kit.show.recording import recording_properties, roots_in
 
     out = tmp_path / "rep"
     code, printed = run(["reproduce", "--quick", "--seeds", "0", "--episodes", "2", "--jobs", "1",
@@ -136,12 +136,12 @@ def test_a_full_disk_is_one_sentence_naming_the_file_and_keeps_the_old_one(tmp_p
 
 
 def test_an_os_error_naming_its_file_is_reported_with_it(capsys, monkeypatch):
-    import explore_kit.train
+    import explore_kit.learn.train
 
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device", "runs/x/best.pt")
 
-    monkeypatch.setattr(explore_kit.train, "train", full)
+    monkeypatch.setattr(explore_kit.learn.train, "train", full)
     code, out = run(["train", "--quick", "--out", "runs/x"], capsys)
     assert code == 2
     assert one_sentence(out) == "explore-kit train: No space left on device: 'runs/x/best.pt'."

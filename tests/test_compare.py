@@ -6,9 +6,9 @@ from dataclasses import replace
 import pytest
 
 from explore_kit.cli import main
-from explore_kit.compare import compare, expand_policies, verdict
+from explore_kit.evaluate.compare import compare, expand_policies, verdict
 from explore_kit.config import EnvConfig, quick
-from explore_kit.train import train
+from explore_kit.learn.train import train
 
 SHORT = EnvConfig(max_steps=30)
 
@@ -80,14 +80,14 @@ def test_bad_input_is_one_sentence_and_writes_nothing(tmp_path, capsys, args, me
 def test_a_policy_of_another_size_and_a_foreign_start_set_are_refused(tmp_path):
     import torch
 
-    from explore_kit.agent import QNetwork
+    from explore_kit.learn.agent import QNetwork
 
     wrong = tmp_path / "wrong.pt"
     torch.save(QNetwork(100, 3, (8,), torch.Generator()).state_dict(), wrong)
     with pytest.raises(ValueError, match="maps 100 inputs to 3 actions"):
         expand_policies([str(wrong)])
     # A map whose start set was made for another grid.
-    from explore_kit.maps import resolve_map_path
+    from explore_kit.world.maps import resolve_map_path
 
     text = resolve_map_path("map1").read_text()
     (tmp_path / "m.yaml").write_text(text)

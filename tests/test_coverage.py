@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from explore_kit.config import EnvConfig
-from explore_kit.coverage import CoverageGrid
-from explore_kit.maps import OccupancyMap
-from explore_kit.sim import World, beam_angles_rad
+from explore_kit.world.coverage import CoverageGrid
+from explore_kit.world.maps import OccupancyMap
+from explore_kit.world.sim import World, beam_angles_rad
 from conftest import square_room
 
 CONFIG = EnvConfig(n_beams=60, fov_rad=2 * math.pi)  # all round: beams in every direction

@@ -7,7 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import explore_kit
 from explore_kit.config import EnvConfig
-from explore_kit.env import ExploreEnv
+from explore_kit.world.env import ExploreEnv
 from conftest import square_room
 
 

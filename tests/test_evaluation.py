@@ -6,11 +6,11 @@ import shutil
 import numpy as np
 import pytest
 
-from explore_kit.baselines import SpinPolicy
+from explore_kit.evaluate.baselines import SpinPolicy
 from explore_kit.config import EnvConfig
-from explore_kit.evaluation import (AHEAD_CLEAR_M, MILESTONES, START_SET_SEEDS, free_distance_m,
+from explore_kit.evaluate.protocol import (AHEAD_CLEAR_M, MILESTONES, START_SET_SEEDS, free_distance_m,
                                     load_start_set, make_start_set, run_on_starts, start_set_path)
-from explore_kit.maps import builtin_map_names, load_map, resolve_map_path
+from explore_kit.world.maps import builtin_map_names, load_map, resolve_map_path
 
 
 @pytest.mark.parametrize("name", builtin_map_names())

@@ -1,6 +1,6 @@
 """Every exercise check of the notebooks can fail: fed trivial answers (the unchanged stub,
 `return 1`, a constant, a constant policy) it fails, fed the reference answer it passes.
-The checks live in explore_kit/exercises.py; the notebooks call them with their own data,
+The checks live in explore_kit/course/exercises.py; the notebooks call them with their own data,
 these tests with small hand-made data of the same shape."""
 
 import math
@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import torch
 
-from explore_kit import exercises as ex
-from explore_kit import sim
+from explore_kit.course import exercises as ex
+from explore_kit.world import sim
 from explore_kit.config import CuriosityConfig, EnvConfig
-from explore_kit.env import ExploreEnv
-from explore_kit.maps import load_map
-from explore_kit.rnd import RND
+from explore_kit.world.env import ExploreEnv
+from explore_kit.world.maps import load_map
+from explore_kit.learn.rnd import RND
 
 
 def stub(*args, **kwargs):

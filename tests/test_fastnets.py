@@ -20,10 +20,10 @@ import torch
 import torch.nn.functional as F
 from torch.nn.utils import parameters_to_vector
 
-from explore_kit.agent import MLP, Batch, DDQNAgent, QNetwork, td_loss
+from explore_kit.learn.agent import MLP, Batch, DDQNAgent, QNetwork, td_loss
 from explore_kit.config import AgentConfig, CuriosityConfig
-from explore_kit.curiosity import Curiosity, ForwardModel
-from explore_kit.fastnets import (
+from explore_kit.learn.curiosity import Curiosity, ForwardModel
+from explore_kit.learn.fast.flat_nets import (
     Adam, FlatMLP, adam_state_dict, check_backend, load_adam_state_dict, td_loss_grad,
 )
 

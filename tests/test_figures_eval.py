@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from explore_kit import figures  # noqa: E402
+from explore_kit.show import figures  # noqa: E402
 
 
 def synthetic_curves(seed, episodes=12, steps=60, rate=0.2):

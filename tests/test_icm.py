@@ -1,15 +1,15 @@
-"""ICM (explore_kit.icm): Pathak et al.'s encoder, inverse and forward model, their loss weights."""
+"""ICM (explore_kit.learn.icm): Pathak et al.'s encoder, inverse and forward model, their loss weights."""
 
 import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
 
-from explore_kit.agent import Batch
+from explore_kit.learn.agent import Batch
 from explore_kit.config import CuriosityConfig
-from explore_kit.curiosity import make_curiosity
-from explore_kit.icm import BETA, ICM, LAMBDA
-from explore_kit.rnd import RND
+from explore_kit.learn.curiosity import make_curiosity
+from explore_kit.learn.icm import BETA, ICM, LAMBDA
+from explore_kit.learn.rnd import RND
 
 
 def transitions(rng, n=64):

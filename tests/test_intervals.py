@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from explore_kit import intervals as iv
+from explore_kit.evaluate import intervals as iv
 
 
 def gamma_scores(seed, shape, scale=5.0):
@@ -163,7 +163,7 @@ def test_mean_ci_matches_scipy_percentile_bootstrap():
 
 
 def test_two_way_interval_holds_seed_spread_and_reduces_to_starts_for_one_run():
-    from explore_kit.intervals import mean_ci, two_way_difference_ci, two_way_mean_ci
+    from explore_kit.evaluate.intervals import mean_ci, two_way_difference_ci, two_way_mean_ci
 
     rng = np.random.default_rng(3)
     starts = rng.normal(20, 5, size=50)

@@ -1,4 +1,4 @@
-"""The grid ray march (explore_kit.lidar_grid) against pybullet's rayTestBatch (World.scan).
+"""The grid ray march (explore_kit.world.lidar_grid) against pybullet's rayTestBatch (World.scan).
 
 Tolerance: one cell, i.e. a hit point within `resolution_m` [m] of World.scan's (0.25 m on
 map1 and map2, 0.05 m on the real maps). Measured: 0 on every beam that does not graze a
@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from explore_kit.config import EnvConfig
-from explore_kit.lidar_grid import GridLidar, measure_grid_vs_pybullet, scan_like_pybullet
-from explore_kit.maps import OccupancyMap, builtin_map_names, load_map
-from explore_kit.sim import World, beam_endpoints
+from explore_kit.world.lidar_grid import GridLidar, measure_grid_vs_pybullet, scan_like_pybullet
+from explore_kit.world.maps import OccupancyMap, builtin_map_names, load_map
+from explore_kit.world.sim import World, beam_endpoints
 from conftest import square_room
 
 POSES_PER_MAP = 100

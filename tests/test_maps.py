@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from explore_kit import maps
+from explore_kit.world import maps
 from explore_kit.config import EnvConfig
-from explore_kit.maps import (
+from explore_kit.world.maps import (
     MAX_CELLS, MAX_WALL_RECTANGLES, OccupancyMap, builtin_map_names, check_start,
     count_wall_rectangles, load_map, merge_into_rectangles,
 )
@@ -200,7 +200,7 @@ def scattered_walls(n: int) -> np.ndarray:
 def test_the_wall_rectangle_limit_is_pybullets_and_is_refused_in_one_sentence(write_map):
     import pybullet as p
 
-    from explore_kit.sim import build_walls
+    from explore_kit.world.sim import build_walls
 
     at_limit = scattered_walls(MAX_WALL_RECTANGLES - 4)
     over = scattered_walls(MAX_WALL_RECTANGLES - 3)
@@ -232,7 +232,7 @@ BODY = (0.45, 0.38)  # assets/diffbot.urdf, as sim.read_robot_spec reads it
 
 
 def test_body_size_is_the_robots():
-    from explore_kit.sim import read_robot_spec, robot_urdf_path
+    from explore_kit.world.sim import read_robot_spec, robot_urdf_path
 
     spec = read_robot_spec(robot_urdf_path(EnvConfig().robot_urdf))
     assert (spec.body_length_m, spec.body_width_m) == BODY

@@ -5,11 +5,11 @@ from dataclasses import replace
 import pytest
 import torch
 
-from explore_kit import fastnets
+from explore_kit.learn.fast import flat_nets as fastnets
 from explore_kit.config import AgentConfig, EnvConfig, quick
-from explore_kit.population import train_population
-from explore_kit.run_folder import RunFolder
-from explore_kit.train import train
+from explore_kit.learn.fast.population import train_population
+from explore_kit.store.run_folder import RunFolder
+from explore_kit.learn.train import train
 
 POLICIES = ("best.pt", "best_paper.pt", "last.pt")
 
@@ -62,7 +62,7 @@ def test_a_mixed_population_writes_what_each_run_writes_alone(tmp_path):
 def test_every_study_arm_trains_in_one_population_as_it_trains_alone(tmp_path):
     """The study's arms beside each other: normalised rewards, RND and ICM (their modules
     alone, their Q-networks stacked), the coverage reward, and both alone kinds together."""
-    from explore_kit.study import ARMS
+    from explore_kit.experiments.study import ARMS
 
     runs = [(ARMS[arm].reward, seed, tmp_path / "pop" / f"{arm}{seed}", ARMS[arm].config(tiny(), value))
             for arm, value, seed in (("rnd", 10.0, 0), ("icm", 100.0, 1), ("extrinsic", None, 2),
@@ -169,7 +169,7 @@ def test_stacked_ops_give_each_nets_own_bits():
 
 
 def test_measure_population_speed_reports_every_figure():
-    from explore_kit.population import measure_population_speed
+    from explore_kit.learn.fast.population import measure_population_speed
 
     speeds = measure_population_speed(k=2, reward="curiosity", seconds=0.1, rounds=1)
     for key in ("population_steps_per_s_per_core", "single_run_steps_per_s",

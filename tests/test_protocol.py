@@ -10,14 +10,14 @@ from dataclasses import replace
 import pytest
 import torch
 
-import explore_kit.train as train_module
-from explore_kit.agent import DDQNAgent, ReplayBuffer
+import explore_kit.learn.train as train_module
+from explore_kit.learn.agent import DDQNAgent, ReplayBuffer
 from explore_kit.config import EnvConfig, quick
-from explore_kit.curiosity import Curiosity
-from explore_kit.env import ExploreEnv
-from explore_kit.logs import read_log
-from explore_kit.run_folder import RunFolder
-from explore_kit.train import Run, Validator, epsilon_at, train
+from explore_kit.learn.curiosity import Curiosity
+from explore_kit.world.env import ExploreEnv
+from explore_kit.store.logs import read_log
+from explore_kit.store.run_folder import RunFolder
+from explore_kit.learn.train import Run, Validator, epsilon_at, train
 
 CONFIG = replace(quick(), episodes=16, validation_every=5, validation_starts=2,
                  env=EnvConfig(max_steps=40))

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from explore_kit import reachable as rc
-from explore_kit.maps import OccupancyMap
+from explore_kit.world import reachable as rc
+from explore_kit.world.maps import OccupancyMap
 
 from conftest import square_room
 

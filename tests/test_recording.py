@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 import explore_kit
-from explore_kit import recording
-from explore_kit.recording import Recorder, read_recording, recording_properties
-from explore_kit.recording.blueprints import _view_aspect
-from explore_kit.recording.columns import thinned_prefixes
-from explore_kit.sim import beam_angles_rad
+from explore_kit.show import recording
+from explore_kit.show.recording import Recorder, read_recording, recording_properties
+from explore_kit.show.recording.blueprints import _view_aspect
+from explore_kit.show.recording.columns import thinned_prefixes
+from explore_kit.world.sim import beam_angles_rad
 
 DESIGN_ENTITIES = ["/world/map", "/world/explored", "/world/robot", "/world/robot/scan",
                    "/world/trajectory", "/scan/ranges", "/curves/steps"]
@@ -146,7 +146,7 @@ def test_batched_columns_match_rerun_own_conversion():
     import pyarrow as pa
     import rerun as rr
 
-    from explore_kit.recording import columns
+    from explore_kit.show.recording import columns
 
     vectors = np.random.default_rng(0).random((5, 7)).astype(np.float16)
     own = pa.concat_arrays([rr.components.TensorDataBatch(v).as_arrow_array() for v in vectors])
@@ -159,7 +159,7 @@ def test_batched_columns_match_rerun_own_conversion():
 
 def test_ranges_fall_back_to_rerun_conversion(env, tmp_path, monkeypatch):
     """Where the fast path does not match Rerun's layout, each row goes through Rerun."""
-    from explore_kit.recording import columns
+    from explore_kit.show.recording import columns
 
     monkeypatch.setattr(columns, "_vector_rows_checked", [False])
     path = tmp_path / "fallback.rrd"

@@ -3,8 +3,8 @@
 from dataclasses import replace
 
 from explore_kit.config import EnvConfig, quick
-from explore_kit.recording import Recorder, read_recording, recording_properties, roots_in
-from explore_kit.train import evaluate, train
+from explore_kit.show.recording import Recorder, read_recording, recording_properties, roots_in
+from explore_kit.learn.train import evaluate, train
 from test_recording import DESIGN_ENTITIES, rows, verify
 from test_recording import every_written_recording_passes_rerun_verify  # noqa: F401 (autouse)
 

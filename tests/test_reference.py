@@ -18,11 +18,11 @@ from dataclasses import replace
 import pytest
 
 from explore_kit.config import from_dict, paper
-from explore_kit.logs import read_log
-from explore_kit.reference import RESULTS_DIR, has_reference, run_folder
-from explore_kit.reproduce import versions_differ
-from explore_kit.run_folder import LOG_FILE
-from explore_kit.train import train
+from explore_kit.store.logs import read_log
+from explore_kit.store.reference import RESULTS_DIR, has_reference, run_folder
+from explore_kit.experiments.reproduce import versions_differ
+from explore_kit.store.run_folder import LOG_FILE
+from explore_kit.learn.train import train
 
 EPISODES = 6
 EXACT = ("episode", "steps", "return_extrinsic", "epsilon")

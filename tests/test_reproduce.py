@@ -4,8 +4,8 @@ from dataclasses import replace
 import pytest
 
 from explore_kit.config import EnvConfig, quick
-from explore_kit.evaluation import load_results, load_start_set
-from explore_kit.reproduce import baseline_results_file, reproduce, run_dir, summary_table, selection_results_file
+from explore_kit.evaluate.protocol import load_results, load_start_set
+from explore_kit.experiments.reproduce import baseline_results_file, reproduce, run_dir, summary_table, selection_results_file
 
 
 def tiny(episodes=3):

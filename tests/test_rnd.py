@@ -1,13 +1,13 @@
-"""RND (explore_kit.rnd): a fixed random target, a predictor that learns it, Curiosity's interface."""
+"""RND (explore_kit.learn.rnd): a fixed random target, a predictor that learns it, Curiosity's interface."""
 
 import numpy as np
 import pytest
 import torch
 
-from explore_kit.agent import Batch
+from explore_kit.learn.agent import Batch
 from explore_kit.config import CuriosityConfig
-from explore_kit.curiosity import Curiosity, make_curiosity
-from explore_kit.rnd import RND
+from explore_kit.learn.curiosity import Curiosity, make_curiosity
+from explore_kit.learn.rnd import RND
 
 
 def batch(rng, n=64, obs_dim=200):

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from explore_kit.config import EnvConfig, quick
-from explore_kit.logs import truncate_log
-from explore_kit.run_folder import FolderInUseError, FolderLock, RunFolder
-from explore_kit.train import train
+from explore_kit.store.logs import truncate_log
+from explore_kit.store.run_folder import FolderInUseError, FolderLock, RunFolder
+from explore_kit.learn.train import train
 
 CLI = [sys.executable, "-m", "explore_kit.cli"]
 RUN = ["train", "--quick", "--episodes", "12", "--reward", "curiosity", "--seed", "5"]
@@ -83,7 +83,7 @@ def tiny(episodes=3):
 
 def holder(folder: Path) -> subprocess.Popen:
     """Another process that takes the folder's lock and keeps it until killed."""
-    code = (f"import sys, time; from explore_kit.run_folder import FolderLock; "
+    code = (f"import sys, time; from explore_kit.store.run_folder import FolderLock; "
             f"lock = FolderLock({str(folder)!r}); lock.acquire('a test'); print('locked', flush=True); "
             f"time.sleep(60)")
     process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from explore_kit.config import EnvConfig
-from explore_kit.sim import LEFT, RIGHT, FORWARD, World, wheel_velocities
+from explore_kit.world.sim import LEFT, RIGHT, FORWARD, World, wheel_velocities
 from conftest import square_room
 
 
@@ -87,7 +87,7 @@ def test_contact_with_a_wall_is_a_collision(room_world):
 
 
 def test_real_map_world_builds():
-    from explore_kit.maps import load_map
+    from explore_kit.world.maps import load_map
 
     world = World(load_map("real/tb3_sandbox"), EnvConfig())
     assert world.scan((0.0, 0.0, 0.0)).shape == (200,)

@@ -8,9 +8,9 @@ import pytest
 
 from explore_kit.cli import main
 from explore_kit.config import paper, quick
-from explore_kit.study import (ARMS, check_arms, quick_config, study, study_config, sweep_dir,
+from explore_kit.experiments.study import (ARMS, check_arms, quick_config, study, study_config, sweep_dir,
                                validation_score)
-from explore_kit.train import train
+from explore_kit.learn.train import train
 
 
 def without_wall_time(path):

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from explore_kit.config import EnvConfig, quick
-from explore_kit.train import (LOG_COLUMNS, epsilon_at, evaluate, random_policy_baseline, read_log,
+from explore_kit.learn.train import (LOG_COLUMNS, epsilon_at, evaluate, random_policy_baseline, read_log,
                                train)
 
 
@@ -46,9 +46,9 @@ def test_quick_training_writes_the_log_and_both_policies(tmp_path, reward):
 def test_validation_keeps_the_best_greedy_policy_and_leaves_training_untouched(tmp_path):
     """best.pt is the weights of the validation check with the most explored area,
     best_paper.pt those of the longest training episode; validating changes no log value."""
-    from explore_kit.agent import load_policy
-    from explore_kit.baselines import QPolicy
-    from explore_kit.evaluation import load_start_set, run_on_starts
+    from explore_kit.learn.agent import load_policy
+    from explore_kit.evaluate.baselines import QPolicy
+    from explore_kit.evaluate.protocol import load_start_set, run_on_starts
 
     config = replace(tiny(episodes=9), validation_every=3, validation_starts=2)
     train(config, reward="extrinsic", seed=1, out_dir=tmp_path / "val", progress=False)

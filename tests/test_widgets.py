@@ -3,9 +3,9 @@ import matplotlib
 matplotlib.use("Agg")
 
 from explore_kit.config import EnvConfig
-from explore_kit.env import ExploreEnv
+from explore_kit.world.env import ExploreEnv
 from conftest import square_room
-from explore_kit.widgets import draw_frame, drive_by_hand, record_episode, replay
+from explore_kit.show.widgets import draw_frame, drive_by_hand, record_episode, replay
 
 
 def test_drive_by_hand_steps_the_robot_and_stops_at_a_collision():

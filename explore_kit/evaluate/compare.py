@@ -1,0 +1,355 @@
+"""`explore-kit compare`: every policy from the same fixed starts of each map, with intervals.
+
+A policy is a baseline name (random, spin, reflex, wall, frontier), a saved Q-network (.pt),
+or a folder of training runs, which stands for the best policies of its runs grouped by
+reward (`results` -> "curiosity" over its seeds and "extrinsic" over its seeds).
+
+For each map and policy the report gives the mean explored area [m²] with a 95 % interval.
+For a group of runs the interval resamples both the training seeds and the start poses
+(`intervals.two_way_mean_ci`), and the interquartile mean (IQM) of the per-seed means gets a
+stratified-bootstrap interval, as rliable reports it. Every learned policy is compared with
+every other policy: the difference of mean explored area, paired by start pose, with its
+interval, and "decided" only when that interval excludes 0; between two groups of runs also
+the probability of improvement over seeds. Beside every figure stands the map's bound:
+the area a robot of this size could see from the reachable free space (`reachable.py`).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from explore_kit.config import EnvConfig
+from explore_kit.evaluate.protocol import MILESTONES, load_start_set, map_slug, run_on_starts
+
+CHUNK = 10
+"""Starts per parallel task: small enough that a slow policy spreads over every core."""
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """One row of the comparison: a baseline, or one or more saved Q-networks (seeds)."""
+
+    label: str
+    """The name in tables and figures: 'reflex', 'curiosity', 'runs/cur0/best.pt', ..."""
+    baseline: str | None = None
+    """Baseline name, or None for a learned policy."""
+    files: tuple[str, ...] = ()
+    """The .pt files of a learned policy, one per training seed."""
+
+    @property
+    def learned(self) -> bool:
+        return self.baseline is None
+
+
+# --- which policies ---------------------------------------------------------------------------
+
+
+def check_policy_file(path, config: EnvConfig) -> None:
+    """ValueError in one sentence if `path` holds no Q-network of this env's sizes (one input
+    per beam, 3 actions) with finite weights (`agent.load_policy` checks)."""
+    from explore_kit.world.stacking import load_q_policy
+
+    load_q_policy(path, n_beams=config.n_beams)  # one scan, or k stacked (TrainConfig.memory)
+
+
+def _runs_by_reward(folder: Path, file_name: str) -> dict[str, list[str]]:
+    """The run folders below `folder` (each with config.json and `file_name`), by reward."""
+    groups: dict[str, list[str]] = {}
+    for config_file in sorted(folder.glob("*/config.json")):
+        policy = config_file.parent / file_name
+        if policy.is_file():
+            reward = json.loads(config_file.read_text()).get("reward", config_file.parent.name)
+            groups.setdefault(reward, []).append(str(policy))
+    return groups
+
+
+def expand_policies(specs, config: EnvConfig | None = None, file_name: str = "best.pt",
+                    suffix: str = "") -> list[PolicySpec]:
+    """Turn the --policies words into PolicySpecs, checking every file.
+
+    A folder of runs becomes one spec per reward over its seeds ('curiosity', 'extrinsic'),
+    each with `file_name` of every run ("best.pt", or "best_paper.pt" for the paper's pick)
+    and `suffix` added to its label; a run folder or a .pt file becomes one spec.
+    ValueError (one sentence) for an unknown name, a missing or mismatched file.
+    """
+    from explore_kit.evaluate.baselines import BASELINES
+
+    config = config if config is not None else EnvConfig()
+    out: list[PolicySpec] = []
+    for spec in specs:
+        path = Path(spec)
+        if spec in BASELINES:
+            out.append(PolicySpec(spec, baseline=spec))
+        elif path.suffix == ".pt":
+            if not path.is_file():
+                raise FileNotFoundError(f"Policy file '{path}' does not exist.")
+            check_policy_file(path, config)
+            out.append(PolicySpec(str(path), files=(str(path),)))
+        elif path.is_dir() and (path / file_name).is_file():
+            check_policy_file(path / file_name, config)
+            out.append(PolicySpec(path.name + suffix, files=(str(path / file_name),)))
+        elif path.is_dir():
+            groups = _runs_by_reward(path, file_name)
+            if not groups:
+                raise ValueError(f"Folder '{path}' holds no training runs (no */config.json "
+                                 f"beside a {file_name}).")
+            for reward, files in groups.items():
+                for file in files:
+                    check_policy_file(file, config)
+                out.append(PolicySpec(reward + suffix, files=tuple(files)))
+        else:
+            raise ValueError(f"Unknown policy {spec!r}: use {', '.join(BASELINES)}, a .pt file "
+                             f"or a folder of training runs.")
+    labels = [p.label for p in out]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"Two policies have the same name in {labels}: give each only once.")
+    return out
+
+
+# --- running ----------------------------------------------------------------------------------
+
+
+def _make_policy(spec: PolicySpec, file_index: int, config: EnvConfig):
+    from explore_kit.evaluate.baselines import make_baseline
+    from explore_kit.world.stacking import load_q_policy
+
+    if spec.baseline is not None:
+        return make_baseline(spec.baseline, config)
+    return load_q_policy(spec.files[file_index], n_beams=config.n_beams, name=spec.label)
+
+
+def _run_chunk(task):
+    """One pool task: a policy (one seed of it) from a slice of a map's start set."""
+    spec, file_index, map_name, first, n, config = task
+    from explore_kit.learn.runtime import set_torch_for_small_nets
+
+    set_torch_for_small_nets()
+    starts = load_start_set(map_name, "test", config)[first:first + n]
+    results = run_on_starts(_make_policy(spec, file_index, config), map_name, starts, config,
+                            first_index=first)
+    return task, [(r.row, r.curve_m2) for r in results]
+
+
+@dataclass
+class Outcome:
+    """All episodes of one policy on one map: (runs, starts) arrays."""
+
+    explored_m2: np.ndarray
+    steps: np.ndarray
+    collided: np.ndarray
+    milestones_m2: dict
+    """{50: (runs, starts) array, 100: ..., ...}: explored m² at each milestone."""
+    curves_m2: np.ndarray
+    """(runs, starts, max_steps + 1) explored m² after each step."""
+
+
+def run_compare(policies: list[PolicySpec], maps, episodes: int, config: EnvConfig | None = None,
+                jobs: int | None = None, progress: bool = True) -> dict:
+    """Run every policy (every seed of it) from the first `episodes` starts of each map.
+
+    Returns {(label, map): Outcome}. Work is split into tasks of CHUNK starts, run in `jobs`
+    processes (default one per core); the episodes do not depend on the split.
+    """
+    from explore_kit.experiments.reproduce import default_jobs
+
+    config = config if config is not None else EnvConfig()
+    for map_name in maps:
+        available = len(load_start_set(map_name, "test", config))
+        if not 1 <= episodes <= available:
+            raise ValueError(f"--episodes must be between 1 and {available} (the start set of "
+                             f"{map_name}), got {episodes}.")
+    tasks = [(spec, i, map_name, first, min(CHUNK, episodes - first), config)
+             for map_name in maps for spec in policies
+             for i in range(max(1, len(spec.files))) for first in range(0, episodes, CHUNK)]
+    jobs = jobs or default_jobs()
+    collected: dict = {}
+    if jobs == 1:
+        done = map(_run_chunk, tasks)
+        pool = None
+    else:
+        pool = mp.get_context("spawn").Pool(min(jobs, len(tasks)))
+        done = pool.imap_unordered(_run_chunk, tasks)
+    if progress:
+        from tqdm.auto import tqdm
+
+        done = tqdm(done, total=len(tasks), desc="compare", unit="task")
+    try:
+        for (spec, i, map_name, first, _, _), episodes_done in done:
+            collected.setdefault((spec.label, map_name), {}).setdefault(i, {})[first] = episodes_done
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    # {run: {first start: [(row, curve), ...]}} -> runs in order, each its episodes in order
+    return {key: outcome([[item for first in sorted(chunks) for item in chunks[first]]
+                          for _, chunks in sorted(by_run.items())])
+            for key, by_run in collected.items()}
+
+
+def outcome(runs: list[list[tuple[dict, np.ndarray]]]) -> Outcome:
+    """Stack runs (each a list of (row, curve) episodes on the same starts) into an Outcome."""
+
+    def column(key):
+        return np.array([[row[key] for row, _ in run] for run in runs], dtype=np.float64)
+
+    return Outcome(explored_m2=column("explored_m2"), steps=column("steps"),
+                   collided=column("collided"),
+                   milestones_m2={m: column(f"explored_m2_at_{m}") for m in MILESTONES},
+                   curves_m2=np.array([[curve for _, curve in run] for run in runs]))
+
+
+# --- the report -------------------------------------------------------------------------------
+
+
+def summary_row(label: str, map_name, outcome: Outcome, bound: dict) -> dict:
+    """One row of compare.json: counts, means and intervals of one policy on one map."""
+    from explore_kit.evaluate.intervals import iqm, stratified_bootstrap_ci, two_way_mean_ci
+
+    mean, low, high = two_way_mean_ci(outcome.explored_m2)
+    runs, starts = outcome.explored_m2.shape
+    row = {
+        "map": str(map_name), "policy": label, "runs": runs, "episodes": runs * starts,
+        "steps_mean": float(outcome.steps.mean()), "collisions": int(outcome.collided.sum()),
+        "explored_m2_mean": mean, "explored_m2_ci_low": low, "explored_m2_ci_high": high,
+        "explored_frac_mean": mean / bound["free_m2"],
+        "explored_of_visible": mean / bound["visible_m2"],
+    }
+    for m, values in outcome.milestones_m2.items():
+        row[f"explored_m2_at_{m}"] = float(values.mean())
+    if runs > 1:  # across training seeds: IQM of per-seed means, stratified bootstrap
+        per_seed = outcome.explored_m2.mean(axis=1)
+        point, lo, hi = stratified_bootstrap_ci(per_seed, iqm)
+        row.update(iqm_m2=point, iqm_ci_low=lo, iqm_ci_high=hi)
+    return row
+
+
+def comparisons(outcomes: dict, policies: list[PolicySpec], map_name) -> list[dict]:
+    """Each learned policy against every other policy on one map (see the module docstring)."""
+    from explore_kit.evaluate.intervals import decided, probability_of_improvement, two_way_difference_ci
+
+    rows = []
+    for i, first in enumerate(policies):
+        for second in policies[i + 1:]:
+            if not (first.learned or second.learned):
+                continue  # two baselines: not the question
+            a, b = (first, second) if first.learned else (second, first)
+            x, y = outcomes[(a.label, map_name)].explored_m2, outcomes[(b.label, map_name)].explored_m2
+            diff, low, high = two_way_difference_ci(x, y)
+            row = {"map": str(map_name), "a": a.label, "b": b.label, "diff_m2": diff,
+                   "diff_ci_low": low, "diff_ci_high": high, "decided": decided(low, high)}
+            if x.shape[0] > 1 or y.shape[0] > 1:
+                poi, plo, phi = probability_of_improvement(x.mean(axis=1), y.mean(axis=1))
+                row.update(poi=poi, poi_ci_low=plo, poi_ci_high=phi)
+            rows.append(row)
+    return rows
+
+
+def verdict(row: dict) -> str:
+    """'a explores more', 'b explores more' or 'not decided', from a comparison row."""
+    if not row["decided"]:
+        return "not decided"
+    return f"{row['a'] if row['diff_m2'] > 0 else row['b']} explores more"
+
+
+def report(outcomes: dict, policies: list[PolicySpec], maps, config: EnvConfig | None = None) -> dict:
+    """compare.json's content: rows per map and policy, the maps' bounds, the comparisons."""
+    from explore_kit.world.reachable import coverage_bound
+
+    config = config if config is not None else EnvConfig()
+    bounds = {str(m): coverage_bound(m, config) for m in maps}
+    return {
+        "maps": [{"map": str(m), "free_m2": bounds[str(m)]["free_m2"],
+                  "reachable_m2": bounds[str(m)]["reachable_m2"],
+                  "visible_m2": bounds[str(m)]["visible_m2"],
+                  "visible_turning_m2_mean": bounds[str(m)]["visible_turning_m2_mean"]}
+                 for m in maps],
+        "rows": [summary_row(p.label, m, outcomes[(p.label, m)], bounds[str(m)])
+                 for m in maps for p in policies],
+        "comparisons": [c for m in maps for c in comparisons(outcomes, policies, m)],
+    }
+
+
+def markdown(result: dict) -> str:
+    """The tables of a report: per map, one line per policy, then the decided / not decided list."""
+    lines = []
+    for info in result["maps"]:
+        m = info["map"]
+        lines += [f"### {m}: free {info['free_m2']:.1f} m², reachable {info['reachable_m2']:.1f} m², "
+                  f"visible from there (the bound) {info['visible_m2']:.1f} m²; without passing a gap "
+                  f"too narrow to turn in, {info['visible_turning_m2_mean']:.1f} m² (mean over starts)", "",
+                  "| policy | seeds | episodes | explored m², mean [95 % CI] | IQM over seeds [95 % CI] "
+                  "| % of bound | at 100 / 200 steps | collisions | mean steps |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for r in (r for r in result["rows"] if r["map"] == m):
+            iqm_text = (f"{r['iqm_m2']:.1f} [{r['iqm_ci_low']:.1f}, {r['iqm_ci_high']:.1f}]"
+                        if "iqm_m2" in r else "–")
+            lines.append(
+                f"| {r['policy']} | {r['runs']} | {r['episodes']} | {r['explored_m2_mean']:.1f} "
+                f"[{r['explored_m2_ci_low']:.1f}, {r['explored_m2_ci_high']:.1f}] | {iqm_text} | "
+                f"{100 * r['explored_of_visible']:.0f} % | {r['explored_m2_at_100']:.1f} / "
+                f"{r['explored_m2_at_200']:.1f} | {r['collisions']} / {r['episodes']} | "
+                f"{r['steps_mean']:.0f} |")
+        pairs = [c for c in result["comparisons"] if c["map"] == m]
+        if pairs:
+            lines += ["", "| comparison | difference m² [95 % CI] | P(a > b) over seeds [95 % CI] | verdict |",
+                      "|---|---|---|---|"]
+            for c in pairs:
+                poi = (f"{c['poi']:.2f} [{c['poi_ci_low']:.2f}, {c['poi_ci_high']:.2f}]"
+                       if "poi" in c else "–")
+                lines.append(f"| {c['a']} − {c['b']} | {c['diff_m2']:+.1f} [{c['diff_ci_low']:+.1f}, "
+                             f"{c['diff_ci_high']:+.1f}] | {poi} | {verdict(c)} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_report(out_dir, result: dict, outcomes: dict, policies: list[PolicySpec], maps) -> list[Path]:
+    """compare.md, compare.csv, compare.json and per map coverage_<map>.png and bars_<map>.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from explore_kit.show.figures import coverage_curves, explored_bars
+    from explore_kit.store.logs import format_row
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "compare.json").write_text(json.dumps(result, indent=2) + "\n")
+    (out / "compare.md").write_text(markdown(result) + "\n")
+    columns = list(result["rows"][0])
+    extra = [k for r in result["rows"] for k in r if k not in columns]
+    columns += list(dict.fromkeys(extra))
+    csv = [",".join(columns)] + [format_row({c: r.get(c, float("nan")) for c in columns}, columns)
+                                 for r in result["rows"]]
+    (out / "compare.csv").write_text("\n".join(csv) + "\n")
+    paths = [out / "compare.json", out / "compare.md", out / "compare.csv"]
+    for info in result["maps"]:
+        m = info["map"]
+        curves = {p.label: outcomes[(p.label, m)].curves_m2.reshape(-1, outcomes[(p.label, m)].curves_m2.shape[-1])
+                  for p in policies}
+        figures = {f"coverage_{map_slug(m)}.png": coverage_curves(curves, info["visible_m2"],
+                                                                  title=f"explored area on {m}"),
+                   f"bars_{map_slug(m)}.png": explored_bars([r for r in result["rows"] if r["map"] == m],
+                                                            m, info["visible_m2"])}
+        for name, fig in figures.items():
+            fig.savefig(out / name, dpi=110)
+            plt.close(fig)
+            paths.append(out / name)
+    return paths
+
+
+def compare(policies, maps, episodes: int = 50, out_dir=None, config: EnvConfig | None = None,
+            jobs: int | None = None, progress: bool = True) -> dict:
+    """The whole command: expand, run, report; writes out_dir when given. Returns the report."""
+    config = config if config is not None else EnvConfig()
+    specs = expand_policies(policies, config)
+    outcomes = run_compare(specs, maps, episodes, config, jobs, progress)
+    result = report(outcomes, specs, maps, config)
+    if out_dir is not None:
+        write_report(out_dir, result, outcomes, specs, maps)
+    return result

@@ -1,0 +1,451 @@
+"""The paper's whole experiment: both rewards on Map-1 for each seed, tested on Map-2 and the
+real maps, beside the baselines that do not learn.
+
+`reproduce(out_dir, seeds, config)` runs, in parallel processes (one per core):
+
+1. every training run (reward x seed) on Map-1; right after it, the run's two selected
+   policies (`best.pt`, chosen on the validation starts, and `best_paper.pt`, the paper's
+   longest episode) are tested from every start of each test map's fixed start set and
+   written to the run's `tests/` folder;
+2. every baseline (random, spin, reflex, wall, frontier) on the same starts, in `baselines/`.
+
+Then it writes `summary.json` and `summary.md` with both protocols: the paper's (the longest
+training episode's weights, episode steps, beside the paper's numbers) and the kit's
+(validation selection, explored area with intervals, every baseline). Each step skips what
+an earlier call finished, so a cut run goes on with --resume.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from explore_kit.experiments.executors import check_backend, run_tasks
+from explore_kit.config import TrainConfig, paper
+from explore_kit.evaluate.protocol import load_start_set, map_slug, run_on_starts, save_results
+from explore_kit.store.logs import read_log
+from explore_kit.store.run_folder import (BEST_FILE, BEST_PAPER_FILE, CONFIG_FILE, LOG_FILE, FolderLock, RunFolder,
+                         run_name)
+from explore_kit.learn.train import REWARDS, evaluate, random_policy_baseline
+
+TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")
+"""Maps every policy is tested on; all test-only, nothing is tuned on them."""
+BASELINE_NAMES = ("random", "spin", "reflex", "wall", "frontier")
+SELECTION_FILES = {"validation": BEST_FILE, "paper": BEST_PAPER_FILE}
+"""Which file of a run holds the policy each selection rule picked."""
+TESTS_DIR, BASELINES_DIR, MADE_BY_FILE = "tests", "baselines", "made_by.json"
+RECORDED_EPISODES = 10
+"""Map-2 test episodes per policy in test_map2.rrd (the first starts of the fixed set)."""
+
+# Sec. IV-B: the longest training episode and the longest and shortest test episode.
+PAPER_NUMBERS = {
+    "curiosity": {"train_max_steps": 92, "test_max_steps": 356, "test_min_steps": 205},
+    "extrinsic": {"train_max_steps": 79, "test_max_steps": 283, "test_min_steps": 77},
+}
+
+
+def run_dir(out_dir, reward: str, seed: int) -> Path:
+    """Folder of one training run inside a reproduction."""
+    return Path(out_dir) / run_name(reward, seed)
+
+
+def results_file(policy_file, map_name) -> Path:
+    """Where the test episodes of a run's policy file on a map go (.csv, curves in .npz):
+    run/best.pt on Map-2 -> run/tests/best_map2.csv."""
+    policy_file = Path(policy_file)
+    return policy_file.parent / TESTS_DIR / f"{policy_file.stem}_{map_slug(map_name)}.csv"
+
+
+def selection_results_file(folder, selection: str, map_name) -> Path:
+    """Where the test episodes of a run's policy picked by `selection` on a map go."""
+    return results_file(Path(folder) / SELECTION_FILES[selection], map_name)
+
+
+def baseline_results_file(out_dir, name: str, map_name) -> Path:
+    """Where the test episodes of a baseline on a map go."""
+    return Path(out_dir) / BASELINES_DIR / f"{name}_{map_slug(map_name)}.csv"
+
+
+def _done(path: Path) -> bool:
+    return path.is_file() and path.with_suffix(".npz").is_file()
+
+
+def evaluate_run(folder, config: TrainConfig, maps=TEST_MAPS, selections=tuple(SELECTION_FILES)) -> None:
+    """Test the selected policies of a finished run (default both, best.pt and best_paper.pt)
+    from every start of each map's fixed set (the first config.eval_episodes poses); files
+    already written are kept."""
+    from explore_kit.world.stacking import load_q_policy
+
+    for selection in selections:
+        name = SELECTION_FILES[selection]
+        policy = load_q_policy(Path(folder) / name, n_beams=config.env.n_beams, name=selection)
+        for map_name in maps:
+            path = selection_results_file(folder, selection, map_name)
+            if _done(path):
+                continue
+            starts = load_start_set(map_name, "test", config.env)[: config.eval_episodes]
+            path.parent.mkdir(exist_ok=True)
+            save_results(path, run_on_starts(policy, map_name, starts, config.env))
+
+
+def evaluate_baseline(out_dir, name: str, map_name, config: TrainConfig) -> Path:
+    """A baseline from every start of a map's fixed set, written to baselines/."""
+    from explore_kit.evaluate.baselines import make_baseline
+
+    path = baseline_results_file(out_dir, name, map_name)
+    if not _done(path):
+        starts = load_start_set(map_name, "test", config.env)[: config.eval_episodes]
+        path.parent.mkdir(exist_ok=True)
+        save_results(path, run_on_starts(make_baseline(name, config.env), map_name, starts, config.env))
+    return path
+
+
+def train_and_test(config: TrainConfig, runs, progress, overwrite: bool, resume: bool, maps,
+                   commit, command: str, selections=tuple(SELECTION_FILES)) -> list[str]:
+    """Training runs as one population in one process (`population.train_population`: their
+    networks stacked, each run's folder as `train` writes it), then each run's tests of
+    `selections` on `maps` (none if maps is empty). runs: (reward, seed, folder) or
+    (reward, seed, folder, config), a run's config defaulting to `config`. A complete run of
+    the same config is kept, an unfinished one is resumed when asked; command is printed
+    when a run is cut. Returns the run folders."""
+    from explore_kit.learn.fast.population import PopulationRun, train_population
+
+    runs = [(run[0], run[1], Path(run[2]), run[3] if len(run) > 3 else config) for run in runs]
+    todo = []
+    for reward, seed, out, run_config in runs:
+        folder = RunFolder(out, overwrite=overwrite, resume=resume and (out / CONFIG_FILE).exists(),
+                           resume_command=command)
+        if not overwrite and folder.is_complete():
+            folder.check_same_run(run_context(run_config, reward, seed))
+        else:
+            todo.append(PopulationRun(reward, seed, folder, run_config))
+    start = time.perf_counter()
+    if todo:
+        train_population(config, map="map1", runs=todo, progress=progress)
+    train_s = time.perf_counter() - start
+    members = [str(spec.out_dir.path) for spec in todo]
+    for reward, seed, out, run_config in runs:
+        evaluate_run(out, run_config, maps, selections)
+        if str(out) in members:
+            (out / MADE_BY_FILE).write_text(json.dumps(
+                {"commit": commit[0], "uncommitted_changes": commit[1], "train_s": train_s,
+                 "population": [Path(m).name for m in members],
+                 "train_and_test_s": time.perf_counter() - start}, indent=2) + "\n")
+    return [str(out) for _, _, out, _ in runs]
+
+
+def populations(out: Path, seeds, jobs: int) -> list[list[tuple]]:
+    """The (reward, seed, run folder) of every run, dealt into `jobs` populations (one per
+    core) so that each gets as many of the slower curiosity runs as the others."""
+    runs = [(reward, seed, run_dir(out, reward, seed)) for reward in REWARDS for seed in seeds]
+    return deal(runs, jobs)
+
+
+def deal(runs: list, jobs: int) -> list[list]:
+    """`runs` dealt round-robin into at most `jobs` non-empty groups, so that every group gets
+    its share of each kind of run when runs come ordered by kind."""
+    groups = [runs[i::jobs] for i in range(jobs)]
+    return [group for group in groups if group]
+
+
+def run_context(config: TrainConfig, reward: str, seed: int, map_name="map1") -> dict:
+    """What a reproduction's run is, as `RunFolder.open` checks it."""
+    return {"map": map_name, "reward": reward, "seed": seed, "config": config.to_dict()}
+
+
+def _run_task(task) -> str:
+    """A pool task: ("population", args) or ("baseline", (out, name, map, config))."""
+    kind, args = task
+    return train_and_test(*args) if kind == "population" else str(evaluate_baseline(*args))
+
+
+def default_jobs() -> int:
+    """Parallel processes: one per core."""
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+
+DEFAULT_SEEDS = tuple(range(10))
+"""Training seeds per reward: ten, so that intervals over seeds can decide something."""
+
+
+def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig | None = None,
+              jobs: int | None = None, progress: bool = True, overwrite: bool = False,
+              resume: bool = False, recorder_factory=None, maps=TEST_MAPS,
+              baselines=BASELINE_NAMES, resume_command: str | None = None,
+              backend: str = "local", address: str | None = None) -> dict:
+    """Train both rewards for every seed on Map-1, test the selected policies and the
+    baselines on every map in `maps` from its fixed start set.
+
+    Returns the summary (also written to out_dir/summary.json and summary.md).
+    `recorder_factory(path) -> Recorder`, if given, records the Map-2 test of the first
+    seed's two policies side by side in out_dir/test_map2.rrd. The folder is locked while
+    this runs (`run_folder.FolderLock`); resume_command is printed when a run is cut.
+    backend, address: where the runs execute (`backends.run_tasks`: a local process pool by
+    default, or Ray); checked before anything runs.
+    """
+    check_backend(backend, address)
+    config = config if config is not None else paper()
+    out = Path(out_dir)
+    if (out / "summary.json").exists() and not (overwrite or resume):
+        raise ValueError(f"Output folder '{out}' already holds a reproduction: pass --overwrite "
+                         f"to replace it or --resume to finish it.")
+    out.mkdir(parents=True, exist_ok=True)
+    lock = FolderLock(out)
+    lock.acquire("explore-kit reproduce")
+    try:
+        return _reproduce(out, seeds, config, jobs, progress, overwrite, resume,
+                          recorder_factory, maps, baselines,
+                          resume_command or f"reproduce(out_dir={str(out)!r}, resume=True)",
+                          backend, address)
+    finally:
+        lock.release()
+
+
+def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, recorder_factory,
+               maps, baselines, resume_command, backend="local", address=None) -> dict:
+    start = time.perf_counter()
+    commit = git_commit()  # the code that trains, read before anything runs
+    jobs = jobs or default_jobs()
+    # One population per core, each with its own progress-bar line.
+    tasks = [("population", (config, group, i if progress else False, overwrite, resume,
+                              tuple(maps), commit, resume_command))
+             for i, group in enumerate(populations(out, seeds, jobs))]
+    tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
+    run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
+    train_s = time.perf_counter() - start
+
+    if recorder_factory is not None:
+        record_side_by_side(out, seeds[0], config, recorder_factory)
+    summary = summarize(out, seeds, config)
+    summary["kit"] = kit_report(out, seeds, config, maps, baselines)
+    summary["wall_s"] = {"train": train_s, "total": time.perf_counter() - start, "jobs": jobs}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "summary.md").write_text(summary_markdown(summary) + "\n")
+    from explore_kit.show.figures import save_all
+
+    save_all(out)
+    write_manifest(out, seeds, config, summary["wall_s"], commit)
+    return summary
+
+
+def package_versions() -> dict:
+    """Versions of Python and of the packages that can change the numbers."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    versions = {"python": platform.python_version()}
+    for name in ("explore_kit", "torch", "numpy", "pybullet", "rerun-sdk", "gymnasium"):
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+VERSION_KEYS = ("python", "torch", "numpy", "pybullet")
+"""What can change the numbers of a run with the same seed: results are bit for bit the same
+only with the same versions of these."""
+
+
+def versions_differ(out_dir) -> dict:
+    """{package: (saved, now)} where out_dir/manifest.json's versions differ from this
+    machine's (empty: a rerun here gives the same numbers, bit for bit)."""
+    manifest = Path(out_dir) / "manifest.json"
+    if not manifest.is_file():
+        return {}
+    saved, now = json.loads(manifest.read_text())["versions"], package_versions()
+    return {k: (saved.get(k), now.get(k)) for k in VERSION_KEYS if saved.get(k) != now.get(k)}
+
+
+def git_commit() -> tuple[str | None, bool]:
+    """The checkout's commit, and whether library or map files have uncommitted changes."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                                text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "explore_kit", "maps"],
+                               cwd=root, capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None, False
+    return commit, bool(dirty)
+
+
+def invocation_command() -> str:
+    """This process's command line, as the user typed it ("explore-kit study --out ...")."""
+    import sys
+
+    return ("explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
+            else " ".join(sys.argv))
+
+
+def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=None) -> Path:
+    """manifest.json: the command, commit (as `git_commit()` returns it when this call began),
+    seeds, config, package versions and wall time; every earlier call that worked on the same
+    folder (a cut run resumed) in `invocations`, and the commit each run trained at."""
+    commit, uncommitted = commit if commit is not None else git_commit()
+    command = invocation_command()
+    path = out / "manifest.json"
+    earlier = []
+    if path.is_file():  # a cut run resumed: keep what the earlier calls were
+        old = json.loads(path.read_text())
+        earlier = old.get("invocations") or [{k: old.get(k) for k in ("command", "commit",
+                                                                      "uncommitted_changes", "wall_s")}]
+    made_by = {}
+    for run in sorted(out.glob(f"*_seed*/{MADE_BY_FILE}")):
+        made_by[run.parent.name] = json.loads(run.read_text())
+    manifest = {
+        "command": command,
+        "commit": commit,
+        "uncommitted_changes": uncommitted,
+        "seeds": list(seeds),
+        "config": config.to_dict(),
+        "versions": package_versions(),
+        "wall_s": wall_s,
+        "cpus": default_jobs(),
+        "invocations": earlier + [{"command": command, "commit": commit,
+                                   "uncommitted_changes": uncommitted, "wall_s": wall_s}],
+        "runs": made_by,
+        "run_train_s_total": sum(m.get("train_s", 0.0) for m in made_by.values()),
+    }
+    path.write_text(json.dumps(manifest, indent=2) + "\n")
+    return path
+
+
+def record_side_by_side(out: Path, seed: int, config: TrainConfig, recorder_factory) -> Path:
+    """The first recording users open: both best policies on Map-2, entity roots
+    `curiosity/` and `extrinsic/`, with the side-by-side blueprint."""
+    path = out / "test_map2.rrd"
+    recorder = recorder_factory(path)
+    for reward in REWARDS:
+        evaluate(run_dir(out, reward, seed) / BEST_FILE, map="map2",
+                 episodes=min(RECORDED_EPISODES, config.eval_episodes), config=config,
+                 recorder=recorder, root=reward)
+    recorder.close()
+    return path
+
+
+def _stats(values) -> dict:
+    values = np.asarray(values, dtype=float)
+    return {"mean": float(values.mean()), "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
+            "per_seed": [float(v) for v in values]}
+
+
+def summarize(out: Path, seeds, config: TrainConfig) -> dict:
+    """Per reward, mean and spread over seeds of the numbers the paper reports, plus ours."""
+    summary = {"seeds": list(seeds), "episodes": config.episodes, "eval_episodes": config.eval_episodes}
+    for reward in REWARDS:
+        train_rows = [read_log(run_dir(out, reward, s) / LOG_FILE) for s in seeds]
+        # The paper's protocol: the longest training episode's weights, on Map-2's fixed starts.
+        test_rows = [read_log(selection_results_file(run_dir(out, reward, s), "paper", "map2")) for s in seeds]
+        last = min(100, config.episodes)
+        summary[reward] = {
+            "train_max_steps": _stats([max(r["steps"] for r in rows) for rows in train_rows]),
+            "train_last100_mean_steps": _stats([np.mean([r["steps"] for r in rows[-last:]]) for rows in train_rows]),
+            "test_max_steps": _stats([max(r["steps"] for r in rows) for rows in test_rows]),
+            "test_min_steps": _stats([min(r["steps"] for r in rows) for rows in test_rows]),
+            "test_mean_steps": _stats([np.mean([r["steps"] for r in rows]) for rows in test_rows]),
+            "test_mean_coverage_m2": _stats([np.mean([r["explored_m2"] for r in rows]) for rows in test_rows]),
+            "paper": PAPER_NUMBERS[reward],
+        }
+    for name in ("map1", "map2"):
+        rows = random_policy_baseline(name, episodes=100, seed=0, config=config)
+        summary[f"random_{name}"] = {
+            "mean_steps": float(np.mean([r["steps"] for r in rows])),
+            "mean_coverage_m2": float(np.mean([r["coverage_m2"] for r in rows])),
+        }
+    return summary
+
+
+def kit_policies(out_dir, seeds, baselines=BASELINE_NAMES):
+    """The policies of the kit's protocol, with the files reproduce tested them from: each
+    baseline, and each reward's two selections over the seeds (labels 'curiosity' for
+    validation, 'curiosity (paper pick)' for the longest episode)."""
+    from explore_kit.evaluate.compare import PolicySpec
+
+    specs = [PolicySpec(name, baseline=name) for name in baselines]
+    for selection, suffix in (("validation", ""), ("paper", " (paper pick)")):
+        specs += [PolicySpec(reward + suffix, files=tuple(
+            str(run_dir(out_dir, reward, s) / SELECTION_FILES[selection]) for s in seeds))
+            for reward in ("curiosity", "extrinsic")]  # curiosity first: "curiosity - extrinsic"
+    return specs
+
+
+def kit_outcomes(out, seeds, maps=TEST_MAPS, baselines=BASELINE_NAMES):
+    """(policies, {(label, map): compare.Outcome}) read from the test files reproduce wrote:
+    what `compare.run_compare` would give for `kit_policies`, without running anything."""
+    from explore_kit.evaluate.compare import outcome
+    from explore_kit.evaluate.protocol import load_results
+
+    def episodes(path):
+        rows, curves = load_results(path)
+        return list(zip(rows, curves))
+
+    specs = kit_policies(out, seeds, baselines)
+    outcomes = {}
+    for spec in specs:
+        for map_name in maps:
+            files = ([baseline_results_file(out, spec.baseline, map_name)] if spec.baseline is not None
+                     else [results_file(f, map_name) for f in spec.files])
+            outcomes[(spec.label, map_name)] = outcome([episodes(f) for f in files])
+    return specs, outcomes
+
+
+def kit_report(out: Path, seeds, config: TrainConfig, maps=TEST_MAPS, baselines=BASELINE_NAMES) -> dict:
+    """The kit's protocol from the test files reproduce wrote, through `compare.report`;
+    writes compare.md/.csv/.json and the coverage and bar figures of every map into `out`."""
+    from explore_kit.evaluate.compare import report, write_report
+
+    specs, outcomes = kit_outcomes(out, seeds, maps, baselines)
+    result = report(outcomes, specs, maps, config.env)
+    write_report(out, result, outcomes, specs, maps)
+    return result
+
+
+def summary_markdown(summary: dict) -> str:
+    """summary.md: the paper's protocol, then the kit's (compare.md's tables)."""
+    from explore_kit.evaluate.compare import markdown
+
+    parts = ["## The paper's protocol", "",
+             "Best policy = the weights of the longest training episode; measure = episode steps; "
+             f"{summary['eval_episodes']} fixed Map-2 starts per policy; mean ± std over seeds.", "",
+             summary_table(summary)]
+    if "kit" in summary:
+        parts += ["", "## The kit's protocol", "",
+                  "Best policy = the greedy policy that explored the most on Map-1's validation "
+                  "starts; measure = explored area; the same fixed starts for every policy; "
+                  "95 % bootstrap intervals over seeds and starts.", "", markdown(summary["kit"])]
+    return "\n".join(parts)
+
+
+def summary_table(summary: dict) -> str:
+    """The paper-vs-ours table in Markdown (mean ± std over seeds)."""
+    def cell(stat):
+        return f"{stat['mean']:.1f} ± {stat['std']:.1f}"
+
+    n = len(summary["seeds"])
+    lines = [
+        f"| measure | curiosity (ours, {n} seeds) | curiosity (paper) | extrinsic (ours) | extrinsic (paper) |",
+        "|---|---|---|---|---|",
+    ]
+    rows = [
+        ("training: max episode steps (Map-1)", "train_max_steps"),
+        (f"training: mean steps of last {min(100, summary['episodes'])} episodes", "train_last100_mean_steps"),
+        ("test: max episode steps (Map-2)", "test_max_steps"),
+        ("test: min episode steps (Map-2)", "test_min_steps"),
+        ("test: mean episode steps (Map-2)", "test_mean_steps"),
+        ("test: mean explored area (Map-2) [m²]", "test_mean_coverage_m2"),
+    ]
+    for label, key in rows:
+        cur, ext = summary["curiosity"], summary["extrinsic"]
+        lines.append(f"| {label} | {cell(cur[key])} | {cur['paper'].get(key, '–')} | "
+                     f"{cell(ext[key])} | {ext['paper'].get(key, '–')} |")
+    r1, r2 = summary["random_map1"], summary["random_map2"]
+    lines.append(f"| random policy: mean steps, Map-1 / Map-2 | {r1['mean_steps']:.1f} / "
+                 f"{r2['mean_steps']:.1f} | – | (same) | – |")
+    return "\n".join(lines)

@@ -1,0 +1,582 @@
+"""Population training: K training runs in one process, stepped in lock step, their networks
+updated together by batched matrix products.
+
+Each run keeps everything `train.train` gives it: its env, RNGs, replay memory, epsilon,
+target sync, log, validation, checkpoints and policies, in a run folder written exactly as
+`train` writes it (so `train(..., resume=True)` resumes a member's folder, and a population
+resumes folders that `train` started). What the runs share is the arithmetic: every tick
+each run takes one env step, and then one `fastnets.StackedMLP` op per layer computes the
+forward and backward passes of all K Q-networks (and of all the paper's forward models), one
+`fastnets.StackedAdam` step updates them all. The study's other options (issue 9) ride along:
+a normalised or coverage reward is each run's own arithmetic on its own numbers
+(`train.Learner.stored_reward`), and an RND or ICM module, which has no stacked form, computes
+its reward and takes its update alone, per run, while its Q-networks still batch with the rest.
+
+Same numbers, bit for bit: a run trained in a population writes the same log (all columns
+but wall_s), validation.csv, policies and checkpoints as the same run trained alone
+(tests/test_population.py, one torch thread with denormals flushed, as train() sets). Every
+batched op gives, row by row, the bits of the op the single run calls: torch.baddbmm those
+of addmm (and of addmv for the forward model's single input), bmm those of mm, a sum over
+dim 1 that over dim 0, the Adam ops on a stack those on a row, each loss a mean per row.
+That is what this CPU's torch build does, not a promise of torch's; the test checks it on
+every machine. Acting stays per run: a batched 64 -> 3 layer on one input does not give
+addmv's bits (measured; torch takes another kernel for so small a product), and
+it costs little.
+
+    rows = train_population(quick(), runs=[("curiosity", 0, "out/c0"), ("extrinsic", 1, "out/e1")])
+
+`measure_population_speed` times a population against a single run (env steps per second).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from explore_kit.learn.fast import flat_nets as fastnets
+from explore_kit.learn.agent import Batch
+from explore_kit.config import TrainConfig, paper
+from explore_kit.learn.curiosity import action_feature, prediction_error
+from explore_kit.store.run_folder import RunFolder
+from explore_kit.learn.runtime import set_torch_for_small_nets
+from explore_kit.learn.train import (ALL_REWARDS, Run, _context, end_episode, _finish, _open_logs, _restore,
+                    _run_folder, check_reward, check_selection, episode_row, epsilon_at,
+                    uses_curiosity)
+
+
+class PopulationRun(NamedTuple):
+    """One member of a population: its reward, seed, run folder (None: nothing written) and
+    config (None: the population's)."""
+
+    reward: str
+    seed: int
+    out_dir: object = None
+    config: TrainConfig | None = None
+
+
+# --- what must agree --------------------------------------------------------------------------
+
+
+STACKED_MODULE = "forward"
+"""The curiosity module whose nets a population stacks (the paper's forward model); RND and
+ICM members compute their reward and update alone."""
+
+
+def stacks_curiosity(config: TrainConfig, reward: str) -> bool:
+    """Whether a run's curiosity module joins the population's stacked forward models."""
+    return uses_curiosity(reward) and config.curiosity.module == STACKED_MODULE
+
+
+def _shared(config: TrainConfig, reward: str) -> dict:
+    """The settings every member of a population must share: the stacked nets' shapes and
+    what the batched update computes with one number for all."""
+    shared = {"n_beams (observation size)": config.env.n_beams,
+              "agent.hidden_sizes": config.agent.hidden_sizes,
+              "agent.batch_size": config.agent.batch_size,
+              "agent.loss": config.agent.loss,
+              "agent.gamma": config.agent.gamma}
+    if stacks_curiosity(config, reward):
+        shared.update({"curiosity.hidden_sizes": config.curiosity.hidden_sizes,
+                       "curiosity.error": config.curiosity.error})
+    return shared
+
+
+POPULATION_PATH = {"agent.target": "double", "curiosity.relabel": False, "memory": 1}
+"""The options a population does not implement: each must have this value (train() runs the
+others). Any reward, curiosity module and normalisation is fine."""
+
+
+def _option(config: TrainConfig, name: str):
+    """A config field by its dotted name ("agent.target"); None if this config has none."""
+    value = config
+    for part in name.split("."):
+        value = getattr(value, part, None)
+    return value
+
+
+def check_population(specs: list[PopulationRun]) -> None:
+    """ValueError in one sentence, before anything is trained, if the runs cannot share a
+    population: no runs, a backend other than "fast", an option it does not implement
+    (`POPULATION_PATH`), two runs in one folder, or runs that differ in a setting of `_shared`."""
+    if not specs:
+        raise ValueError("A population needs at least one run.")
+    for spec in specs:
+        check_reward(spec.reward, ALL_REWARDS)
+        check_selection(spec.config)
+        if spec.config.episodes <= 0:
+            raise ValueError(f"episodes must be at least 1, got {spec.config.episodes}.")
+        if spec.config.agent.backend != "fast":
+            raise ValueError(f"Population training stacks the fast backend's flat weights: run "
+                             f"{spec.reward} seed {spec.seed} has backend "
+                             f"{spec.config.agent.backend!r}, use 'fast'.")
+        for name, supported in POPULATION_PATH.items():
+            value = _option(spec.config, name)
+            if value is not None and value != supported:
+                raise ValueError(f"Population training does not implement {name} {value!r} "
+                                 f"(only {supported!r}): train run {spec.reward} seed "
+                                 f"{spec.seed} alone with train().")
+    folders = [Path(getattr(s.out_dir, "path", s.out_dir)).resolve()  # a path or a RunFolder
+               for s in specs if s.out_dir is not None]
+    if len(set(folders)) != len(folders):
+        raise ValueError("Two runs of the population share a run folder: give each its own out_dir.")
+    reference = _shared(specs[0].config, "extrinsic")
+    curious = [s for s in specs if stacks_curiosity(s.config, s.reward)]
+    reference_curious = _shared(curious[0].config, "curiosity") if curious else {}
+    for spec in specs:
+        for key, value in _shared(spec.config, spec.reward).items():
+            expected = reference[key] if key in reference else reference_curious[key]
+            if value != expected:
+                raise ValueError(f"The runs of a population must agree on {key}: run "
+                                 f"{spec.reward} seed {spec.seed} has {value!r}, another run "
+                                 f"{expected!r}.")
+
+
+# --- one member ---------------------------------------------------------------------------------
+
+
+@dataclass
+class Tally:
+    """What an episode in progress has summed so far (train.run_episode's accumulators)."""
+
+    start: float  # perf_counter() [s] before the reset
+    ret_ext: float = 0.0
+    ret_int: float = 0.0
+    curious: bool = False  # whether an intrinsic reward was computed this episode
+    losses_q: list = field(default_factory=list)
+    losses_f: list = field(default_factory=list)
+
+
+class Member:
+    """One run of a population: a `train.Run` with its folder, validator and the episode it is
+    in. Built and restored exactly as `train.train` builds and restores a run."""
+
+    def __init__(self, spec: PopulationRun, map_name, overwrite: bool, resume: bool):
+        self.spec, self.config, self.map_name = spec, spec.config, map_name
+        self.folder = _run_folder(spec.out_dir, overwrite, resume, map_name, spec.reward, spec.seed)
+        context = _context(self.config, map_name, spec.reward, spec.seed)
+        checkpoint = self.folder.open(context) if self.folder is not None else None
+        self.run = self.validator = None
+        try:
+            self.run = Run(self.config, map_name, spec.reward, spec.seed)
+            self.episode = _restore(self.run, self.folder, checkpoint)
+            # Run() seeds torch's global RNG and checkpoints store it: keep this run's state.
+            self.torch_rng = torch.get_rng_state()
+            self.validator = _open_logs(self.folder, self.config, map_name, self.episode)
+        except BaseException:
+            self.close()
+            raise
+        self.history: list[dict] = []
+        self.obs = None  # the current scan; None: the next tick starts an episode
+        self.tally = None
+        self.epsilon = math.nan
+
+    @property
+    def done(self) -> bool:
+        """True once the run has trained all its episodes."""
+        return self.episode >= self.config.episodes
+
+    def finish(self) -> None:
+        """As train() ends a run: last.pt, best.pt if no check picked one, no checkpoint."""
+        if self.folder is not None:
+            _finish(self.run, self.folder)
+
+    def begin_episode(self) -> None:
+        """Reset the env as run_episode does (the run's seed in episode 0 only)."""
+        tally = Tally(start=time.perf_counter())
+        self.obs, _ = self.run.env.reset(seed=self.spec.seed if self.episode == 0 else None)
+        self.tally, self.epsilon = tally, epsilon_at(self.episode, self.config.agent)
+
+    def act(self) -> int:
+        """Epsilon-greedy, per run: rng.random(), then rng.integers or the greedy action."""
+        return self.run.agent.act(self.obs, self.epsilon, self.run.rng)
+
+    def store(self, action: int, reward: float, next_obs, terminated: bool, r_int: float) -> None:
+        """Learner's first half: the transition into the replay memory with the reward the
+        run's Learner stores (R_ext + scale R_int; R_ext alone without curiosity, r_int NaN;
+        normalised or with coverage where the config says so)."""
+        total = self.run.learner.stored_reward(reward, r_int)
+        self.run.buffer.add(self.obs, action, total, next_obs, terminated)
+        self.tally.ret_ext += reward
+        if not math.isnan(r_int):
+            self.tally.curious = True
+            self.tally.ret_int += r_int
+
+    @property
+    def ready(self) -> bool:
+        """True once the replay memory holds a batch: from then on every step learns."""
+        return len(self.run.buffer) >= self.config.agent.batch_size
+
+    def learn_alone(self) -> None:
+        """Learner's second half on this run's nets alone (used while the stack cannot be)."""
+        batch = self.run.buffer.sample(self.config.agent.batch_size)
+        self.tally.losses_q.append(self.run.agent.update(batch))
+        if self.run.curiosity is not None:
+            self.tally.losses_f.append(self.run.curiosity.update(batch))
+
+    def end_step(self, next_obs, terminated: bool, truncated: bool, info: dict) -> dict | None:
+        """Move on to `next_obs`; at an episode's end do what train._train_episodes does after
+        one and return the log row."""
+        self.obs = next_obs
+        if not (terminated or truncated):
+            return None
+        tally = self.tally
+        row = episode_row(self.episode, info, tally.ret_ext,
+                          tally.ret_int if tally.curious else None, tally.losses_q,
+                          tally.losses_f, tally.start)
+        row["epsilon"] = self.epsilon
+        self._after_episode(row)
+        self.history.append(row)
+        self.episode += 1
+        self.obs = None
+        if self.done:
+            self.finish()
+        return row
+
+    def _after_episode(self, row: dict) -> None:
+        """What train() does after an episode (`train.end_episode`), with this member's torch
+        RNG state in place, as its checkpoint stores it."""
+        torch.set_rng_state(self.torch_rng)
+        end_episode(self.run, self.config, self.folder, self.validator, row, self.episode)
+
+    def close(self) -> None:
+        for part in (self.validator, self.run, self.folder):
+            if part is not None:
+                part.close()
+
+
+# --- the population -----------------------------------------------------------------------------
+
+
+def _sample_into(buffer, rng, batch_size: int, arrays: dict, row: int) -> None:
+    """ReplayBuffer.sample's draw (the same `rng.integers` call) copied into row `row` of the
+    stacked batch arrays instead of new ones."""
+    index = rng.integers(0, buffer.size, size=batch_size)
+    for name, stacked in arrays.items():
+        np.take(getattr(buffer, name), index, axis=0, out=stacked[row])
+
+
+class Population:
+    """K members stepped in lock step. Their Q-networks (online and target) and, for the
+    curiosity members, forward models are rows of `fastnets.StackedMLP`s; `tick` takes one env
+    step of every member and then one batched update of all of them."""
+
+    def __init__(self, members: list[Member]):
+        self.members = list(members)
+        self._stack()
+
+    def _stack(self) -> None:
+        """(Re)build the stacks for the members now in the population."""
+        members = self.members
+        if not members:
+            return
+        agents = [m.run.agent for m in members]
+        self.q = fastnets.StackedMLP([a.online.layers for a in agents])
+        self.q_target = fastnets.StackedMLP([a.target.layers for a in agents])
+        self.q_adam = fastnets.StackedAdam([a.optimizer for a in agents], self.q)
+        self.curious = [i for i, m in enumerate(members) if stacks_curiosity(m.config, m.spec.reward)]
+        self.alone = [i for i, m in enumerate(members)  # RND, ICM: reward and update per run
+                      if m.run.curiosity is not None and i not in self.curious]
+        self.fm = self.fm_adam = None
+        if self.curious:
+            models = [members[i].run.curiosity for i in self.curious]
+            self.fm = fastnets.StackedMLP([c.model.layers for c in models])
+            self.fm_adam = fastnets.StackedAdam([c.optimizer for c in models], self.fm)
+            # The model inputs of this tick's transitions, one row per curiosity member.
+            self.fm_input = np.zeros((len(models), 1, models[0].model.sizes[0]), np.float32)
+        config = members[0].config
+        k, b, n = len(members), config.agent.batch_size, config.env.n_beams
+        self.batch = {"obs": np.zeros((k, b, n), np.float32), "action": np.zeros((k, b), np.int64),
+                      "reward": np.zeros((k, b), np.float32),
+                      "next_obs": np.zeros((k, b, n), np.float32),
+                      "done": np.zeros((k, b), np.float32)}
+        self.gamma, self.loss = config.agent.gamma, config.agent.loss
+
+    def tick(self) -> list[tuple[Member, dict]]:
+        """One env step of every member, then one update; returns (member, row) of the
+        episodes that ended. Members that finished their episodes leave the population."""
+        steps = []
+        for member in self.members:
+            if member.obs is None:
+                member.begin_episode()
+            action = member.act()
+            steps.append((action, *member.run.env.step(action)))
+        r_int = self._intrinsic_rewards(steps)
+        for member, (action, next_obs, reward, terminated, _, _), r in zip(self.members, steps, r_int):
+            member.store(action, reward, next_obs, terminated, r)
+        self._learn()
+        ended = []
+        for member, (_, next_obs, _, terminated, truncated, info) in zip(self.members, steps):
+            row = member.end_step(next_obs, terminated, truncated, info)
+            if row is not None:
+                ended.append((member, row))
+        if any(m.done for m in self.members):
+            self.members = [m for m in self.members if not m.done]
+            self._stack()
+        return ended
+
+    def _intrinsic_rewards(self, steps) -> list[float]:
+        """The raw intrinsic reward of every curiosity member's transition: one forward pass of
+        the stacked forward models, each RND or ICM module alone (NaN for the others)."""
+        r_int = [math.nan] * len(self.members)
+        for i in self.alone:
+            member = self.members[i]
+            r_int[i] = member.run.curiosity.intrinsic_reward(member.obs, steps[i][0], steps[i][1])
+        if not self.curious:
+            return r_int
+        model = self.members[self.curious[0]].run.curiosity.model
+        next_obs = np.stack([steps[i][1] for i in self.curious])
+        for row, i in enumerate(self.curious):  # as Curiosity.intrinsic_reward fills its input
+            self.fm_input[row, 0, :-1] = self.members[i].obs
+            self.fm_input[row, 0, -1] = steps[i][0] / (model.n_actions - 1)  # action_feature
+        pred = self.fm.predict(torch.from_numpy(self.fm_input))[:, 0]
+        error = self.members[self.curious[0]].config.curiosity.error
+        for i, value in zip(self.curious, prediction_error(pred, torch.from_numpy(next_obs),
+                                                           error).tolist()):
+            r_int[i] = value
+        return r_int
+
+    def _learn(self) -> None:
+        """One update of every member whose memory holds a batch: batched when all do (the
+        usual case), else each ready member alone, with the same numbers."""
+        ready = [m.ready for m in self.members]
+        if not all(ready):
+            for member, is_ready in zip(self.members, ready):
+                if is_ready:
+                    member.learn_alone()
+            return
+        batch_size = self.batch["obs"].shape[1]
+        for row, member in enumerate(self.members):
+            _sample_into(member.run.buffer, member.run.rng, batch_size, self.batch, row)
+        batch = {name: torch.from_numpy(array) for name, array in self.batch.items()}
+        for member, loss in zip(self.members, self._update_q(batch)):
+            member.tally.losses_q.append(loss)
+        if self.curious:
+            for i, loss in zip(self.curious, self._update_forward_models(batch)):
+                self.members[i].tally.losses_f.append(loss)
+        for i in self.alone:  # the member's own batch, as ReplayBuffer.sample gives it
+            member_batch = Batch(*(batch[name][i] for name in Batch._fields))
+            self.members[i].tally.losses_f.append(self.members[i].run.curiosity.update(member_batch))
+
+    def _update_q(self, batch: dict) -> list[float]:
+        """DDQNAgent._fast_update of every member at once; returns each one's TD loss."""
+        best_next = self.q.predict(batch["next_obs"]).argmax(dim=2, keepdim=True)
+        next_value = self.q_target.predict(batch["next_obs"]).gather(2, best_next).squeeze(2)
+        target = batch["reward"] + self.gamma * (1.0 - batch["done"]) * next_value  # Eq. 7
+        activations = self.q.activations(batch["obs"])
+        action = batch["action"].unsqueeze(2)
+        q = activations[-1].gather(2, action).squeeze(2)
+        losses = _td_losses(q, target, self.loss)
+        grad_q = fastnets.td_loss_grad(q, target, self.loss)
+        self.q.backward(activations, torch.zeros_like(activations[-1]).scatter_(
+            2, action, grad_q.unsqueeze(2)))
+        self.q_adam.step()
+        return losses.tolist()
+
+    def _update_forward_models(self, batch: dict) -> list[float]:
+        """Curiosity._fast_update of every curiosity member at once; returns their losses."""
+        obs, action, next_obs = batch["obs"], batch["action"], batch["next_obs"]
+        if len(self.curious) != len(self.members):
+            index = torch.tensor(self.curious)
+            obs, action, next_obs = obs[index], action[index], next_obs[index]
+        n_actions = self.members[self.curious[0]].run.curiosity.model.n_actions
+        activations = self.fm.activations(torch.cat((obs, action_feature(action, n_actions)), dim=-1))
+        difference = activations[-1] - next_obs
+        losses = difference.square().mean(dim=(1, 2))
+        self.fm.backward(activations, difference.mul_(2.0 / difference[0].numel()))
+        self.fm_adam.step()
+        return losses.tolist()
+
+
+def _td_losses(q: torch.Tensor, target: torch.Tensor, loss: str) -> torch.Tensor:
+    """agent.td_loss of each run, (K,): the mean over B of each row, as F.huber_loss and
+    F.mse_loss take it."""
+    if loss == "huber":
+        return F.huber_loss(q, target, delta=1.0, reduction="none").mean(dim=1)
+    return F.mse_loss(q, target, reduction="none").mean(dim=1)
+
+
+# --- train ------------------------------------------------------------------------------------
+
+
+def train_population(config: TrainConfig | None = None, map="map1", runs=(), progress=False,
+                     overwrite: bool = False, resume: bool = False) -> list[list[dict]]:
+    """Train several runs in one process, in lock step (see the module docstring); returns
+    each run's log rows of this call, in the order of `runs`.
+
+    runs: PopulationRun or tuples (reward, seed, out_dir[, config]); a run's config defaults
+    to `config`. Runs may mix rewards (train.ALL_REWARDS), curiosity modules and scales and
+    differ in anything but the settings of `_shared` (observation size, network sizes, batch
+    size, TD loss, gamma; the forward models' sizes and error) and must use backend "fast",
+    the Double DQN target, one scan and no relabelling; otherwise ValueError in one sentence
+    before anything is trained.
+    Each run folder is written exactly as `train(config, map, reward, seed, out_dir)` writes
+    it. resume=True goes on from each folder's checkpoint (a folder already complete is left
+    as it is: no rows); overwrite=True empties the folders first. progress: one bar over all
+    episodes (True, or its line number when several populations share a terminal) or none
+    (False). No recorder: a recording is `train`'s.
+    """
+    config = config if config is not None else paper()
+    specs = [PopulationRun(*spec) for spec in runs]
+    specs = [spec._replace(config=spec.config or config) for spec in specs]
+    check_population(specs)
+    set_torch_for_small_nets()
+    members = []  # a Member per run, None for a complete run that resume leaves alone
+    try:
+        for spec in specs:
+            member = None if resume and _complete(spec, map) else Member(spec, map, overwrite, resume)
+            members.append(member)
+            if member is not None and member.done:  # cut after its last checkpoint
+                member.finish()
+        _run(Population([m for m in members if m is not None and not m.done]), progress)
+    except KeyboardInterrupt:
+        for member in members:
+            if member is not None and member.folder is not None and not member.done:
+                member.folder.print_resume_hint(member.episode)
+        raise
+    finally:
+        for member in members:
+            if member is not None:
+                member.close()
+    return [member.history if member is not None else [] for member in members]
+
+
+def _complete(spec: PopulationRun, map_name) -> bool:
+    """True if the run's folder already holds this run, complete (checked: the same run)."""
+    if spec.out_dir is None:
+        return False
+    folder = RunFolder(spec.out_dir)
+    if not folder.is_complete():
+        return False
+    folder.check_same_run(_context(spec.config, map_name, spec.reward, spec.seed))
+    return True
+
+
+def _run(population: Population, progress) -> None:
+    """Tick until every member has finished (each keeps its rows in `history`)."""
+    members = population.members
+    bar = None
+    if progress is not False and progress is not None:  # True, or the bar's line number
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=sum(m.config.episodes - m.episode for m in members), unit="ep",
+                   desc=f"population of {len(members)}", dynamic_ncols=True,
+                   position=0 if progress is True else int(progress))
+    try:
+        while population.members:
+            ended = population.tick()
+            if bar is not None and ended:
+                bar.update(len(ended))
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+# --- speed ------------------------------------------------------------------------------------
+
+
+class _SingleRun:
+    """One run stepped as train() steps it (train.Learner: an update per env step), for timing."""
+
+    def __init__(self, config: TrainConfig, map_name, reward: str, seed: int):
+        self.run, self.config = Run(config, map_name, reward, seed), config
+        self.obs = self.run.env.reset(seed=seed)[0]
+        self.epsilon = epsilon_at(0, config.agent)
+
+    def steps(self, seconds: float) -> tuple[int, float, float]:
+        """Env steps for about `seconds`: (steps, wall [s], CPU [s])."""
+        run, steps = self.run, 0
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        while time.perf_counter() - wall0 < seconds:
+            action = run.agent.act(self.obs, self.epsilon, run.rng)
+            next_obs, reward, terminated, truncated, _ = run.env.step(action)
+            run.learner(self.obs, action, reward, next_obs, terminated)
+            self.obs = run.env.reset()[0] if (terminated or truncated) else next_obs
+            steps += 1
+        return steps, time.perf_counter() - wall0, time.process_time() - cpu0
+
+
+class _EnvAlone:
+    """The env with uniformly random actions and no learning: the floor under every step."""
+
+    def __init__(self, config: TrainConfig, map_name, seed: int):
+        from explore_kit.learn.train import make_env
+
+        self.env, self.rng = make_env(map_name, config), np.random.default_rng(seed)
+        self.env.reset(seed=seed)
+
+    def steps(self, seconds: float) -> tuple[int, float, float]:
+        """Env steps for about `seconds`: (steps, wall [s], CPU [s])."""
+        steps, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
+        while time.perf_counter() - wall0 < seconds:
+            _, _, terminated, truncated, _ = self.env.step(int(self.rng.integers(3)))
+            if terminated or truncated:
+                self.env.reset()
+            steps += 1
+        return steps, time.perf_counter() - wall0, time.process_time() - cpu0
+
+
+def _population_steps(population: Population, seconds: float) -> tuple[int, float, float]:
+    """Env steps of all members for about `seconds`: (steps, wall [s], CPU [s])."""
+    steps, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
+    while time.perf_counter() - wall0 < seconds:
+        steps += len(population.members)
+        population.tick()
+    return steps, time.perf_counter() - wall0, time.process_time() - cpu0
+
+
+def measure_population_speed(k: int = 6, reward: str = "curiosity", seconds: float = 5.0,
+                             rounds: int = 3, map="map1") -> dict:
+    """Env steps per second per core [1/s] of a population of `k` runs and of a single run,
+    both learning every step (the paper preset, one torch thread, so one core each).
+
+    After a warm-up (both fill a batch and run), rounds A B C A B C ...: A a population
+    round, B a single-run round, C the env alone (random actions, no learning: the ceiling
+    of any training loop), each about `seconds` long. Returns the medians over rounds of
+    the three speeds (wall time, and per CPU second of this process, which a busy machine
+    disturbs less), the median ratio A/B of paired rounds with its spread (min, max), and
+    every round's speeds.
+    """
+    config = paper()
+    set_torch_for_small_nets()
+    population = Population([Member(PopulationRun(reward, seed, None, config), map, False, False)
+                             for seed in range(k)])
+    single = _SingleRun(config, map, reward, 100)
+    env_alone = _EnvAlone(config, map, 200)
+    try:
+        warm = config.agent.batch_size + 20
+        for _ in range(warm):  # fill a batch, then a few updates
+            population.tick()
+        while len(single.run.buffer) < warm:
+            single.steps(0.05)
+        a_rounds, b_rounds, c_rounds = [], [], []
+        for _ in range(rounds):
+            a_rounds.append(_population_steps(population, seconds))
+            b_rounds.append(single.steps(seconds))
+            c_rounds.append(env_alone.steps(seconds))
+    finally:
+        for member in population.members:
+            member.close()
+        single.run.close()
+        env_alone.env.close()
+    wall = lambda rounds_: [s / w for s, w, _ in rounds_]
+    cpu = lambda rounds_: [s / c for s, _, c in rounds_]
+    ratios = [a / b for a, b in zip(wall(a_rounds), wall(b_rounds))]
+    return {"population_steps_per_s_per_core": statistics.median(wall(a_rounds)),
+            "single_run_steps_per_s": statistics.median(wall(b_rounds)),
+            "population_steps_per_cpu_s": statistics.median(cpu(a_rounds)),
+            "single_run_steps_per_cpu_s": statistics.median(cpu(b_rounds)),
+            "env_alone_steps_per_s": statistics.median(wall(c_rounds)),
+            "env_alone_steps_per_cpu_s": statistics.median(cpu(c_rounds)),
+            "ratio_median": statistics.median(ratios),
+            "ratio_spread": (min(ratios), max(ratios)),
+            "k": k, "reward": reward, "seconds_per_round": seconds, "rounds": rounds,
+            "population_rounds": wall(a_rounds), "single_rounds": wall(b_rounds),
+            "env_alone_rounds": wall(c_rounds)}

@@ -1,0 +1,5 @@
+"""Storage: a run's folder on disk (atomic checkpoints, the lock, resume), its CSV logs, and
+the committed reference run in `results/`.
+
+Files and their names only; no RL logic.
+"""

@@ -1,0 +1,446 @@
+"""A training run's folder on disk: its file names, its lock, its checkpoints.
+
+One run per folder. `RunFolder.open` takes the folder's lock before anything is written and
+holds it for the run; a second process is refused with the holder's pid. A checkpoint is
+written at the end of every episode, atomically (a temporary file, fsync, rename), so a run
+killed at any moment (`kill -9`, a closed laptop, a full disk) loses at most the episode in
+progress, and `resume=True` goes on from the last complete one, exactly: the same log, byte for
+byte but `wall_s`, and the same best.pt and last.pt as a run never interrupted.
+
+Files of a run (names in this module only):
+
+    config.json       what the run is: map, reward, seed, config, and the command that resumes it
+    log.csv           one row per training episode
+    validation.csv    one row per validation check
+    best.pt           the policy the selection rule picked; best_paper.pt the paper's pick
+    last.pt           the policy after the last episode
+    checkpoint.pt     everything needed to go on (removed when the run is complete)
+    replay.npy        the replay memory, updated in place by each checkpoint (removed with it)
+    .lock             held while a process works on the folder
+
+The replay memory (20,000 scans, 32 MB) is too large to rewrite every episode. So each
+checkpoint holds only the transitions added since the last one, and `replay.npy` is patched
+with them after the checkpoint is safely on disk. Patching is idempotent: a process killed in
+the middle leaves slots that the next load rewrites from the same checkpoint.
+"""
+
+from __future__ import annotations
+
+import errno
+import io
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from explore_kit.store.logs import CsvLog, truncate_log
+
+LOG_FILE, VALIDATION_FILE, CONFIG_FILE = "log.csv", "validation.csv", "config.json"
+BEST_FILE, BEST_PAPER_FILE, LAST_FILE = "best.pt", "best_paper.pt", "last.pt"
+CHECKPOINT_FILE, REPLAY_FILE, LOCK_FILE = "checkpoint.pt", "replay.npy", ".lock"
+LOG_COLUMNS = (
+    "episode", "steps", "return_extrinsic", "return_intrinsic", "mean_intrinsic", "coverage",
+    "coverage_m2", "epsilon", "loss_q", "loss_forward", "wall_s",
+)
+"""log.csv: one row per training episode (returns in reward units, coverage as a fraction and
+in m², the mean TD and forward-model losses of the episode's updates, wall time [s])."""
+VALIDATION_COLUMNS = ("episode", "explored_m2_mean", "steps_mean", "collisions", "wall_s")
+"""validation.csv: one row per validation check (mean explored area [m²] and steps)."""
+RUN_FILES = (LOG_FILE, VALIDATION_FILE, CONFIG_FILE, BEST_FILE, BEST_PAPER_FILE, LAST_FILE,
+             CHECKPOINT_FILE, REPLAY_FILE)
+
+
+def run_name(reward: str, seed) -> str:
+    """The folder name of one training run inside a reproduction: 'curiosity_seed3'
+    (seed "*": the glob pattern of all of a reward's runs)."""
+    return f"{reward}_seed{seed}"
+
+
+def run_seed(folder) -> int:
+    """The seed in a run folder's name: 'curiosity_seed3' -> 3."""
+    return int(Path(folder).name.rsplit("_seed", 1)[1])
+
+
+# --- atomic files -------------------------------------------------------------------------------
+
+
+def atomic_write(path, data: bytes) -> None:
+    """Write `data` to a temporary file beside `path`, fsync it, then rename it to `path`.
+
+    A reader sees the old file or the new one, never half of one, whenever the process dies
+    (kill -9, out of memory, Ctrl-C). The folder itself is not fsynced, so after a power cut
+    the rename may be undone to an earlier file (the OS's journal commits every few seconds).
+    If writing fails (a full disk), the temporary file is removed, `path` is untouched, and
+    OSError names `path`.
+    """
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(temporary, "wb") as file:
+            file.write(data)
+            file.flush()
+            os.fdatasync(file.fileno()) if hasattr(os, "fdatasync") else os.fsync(file.fileno())
+        os.replace(temporary, path)
+    except OSError as error:
+        temporary.unlink(missing_ok=True)
+        raise OSError(error.errno or errno.EIO, f"{error.strerror or 'Could not write'}; the "
+                      f"previous file is kept", str(path)) from error
+    except BaseException:  # Ctrl-C while writing: the previous file is kept
+        temporary.unlink(missing_ok=True)
+        raise
+
+
+def save_torch(path, state) -> None:
+    """torch.save(state) to `path`, atomically (`atomic_write`)."""
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    atomic_write(path, buffer.getbuffer())
+
+
+# --- the lock ----------------------------------------------------------------------------------
+
+
+class FolderInUseError(RuntimeError):
+    """Another process holds the folder's lock."""
+
+
+class FolderLock:
+    """An exclusive lock on a folder, held by one process: `folder/.lock` with the holder's pid.
+
+    The lock is the operating system's (flock), so it is released when its process exits,
+    however it exits, and a lock file left behind by a killed process is taken over. Where
+    flock is missing (Windows), the pid in the file is checked instead.
+    """
+
+    def __init__(self, folder):
+        self.path = Path(folder) / LOCK_FILE
+        self.handle = None
+
+    def acquire(self, what: str = "") -> None:
+        """Take the lock, or FolderInUseError naming the folder and the pid that holds it."""
+        while True:
+            handle = open(self.path, "a+", encoding="utf-8")
+            if not _try_lock(handle, self.path):
+                handle.seek(0)
+                holder = handle.read().strip() or "another process"
+                handle.close()
+                raise FolderInUseError(f"Run folder '{self.path.parent}' is in use by {holder}: "
+                                   f"wait for it to end or stop it, then try again.")
+            try:  # the holder we waited for may have removed the file: lock the one in place
+                same = os.fstat(handle.fileno()).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            handle.close()
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"process {os.getpid()}" + (f" ({what})" if what else ""))
+        handle.flush()
+        self.handle = handle
+
+    def release(self) -> None:
+        """Remove the lock file and let go of the lock (nothing if it is not held)."""
+        if self.handle is None:
+            return
+        self.path.unlink(missing_ok=True)
+        self.handle.close()  # closing the file releases the flock
+        self.handle = None
+
+
+def _try_lock(handle, path: Path) -> bool:
+    """True if this process now holds the lock on `handle`'s file."""
+    try:
+        import fcntl
+    except ImportError:  # no flock: trust a pid that is still alive
+        handle.seek(0)
+        text = handle.read().split()
+        pid = int(text[1]) if len(text) > 1 and text[1].isdigit() else None
+        return pid is None or pid == os.getpid() or not _alive(pid)
+    try:
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except BlockingIOError:
+        return False
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+# --- context ----------------------------------------------------------------------------------
+
+
+def first_difference(saved, now, prefix: str = "") -> str | None:
+    """The first key path where two JSON-like values differ, with both values, or None."""
+    if isinstance(saved, dict) and isinstance(now, dict):
+        for key in sorted(set(saved) | set(now)):
+            found = first_difference(saved.get(key), now.get(key), f"{prefix}{key}.")
+            if found:
+                return found
+        return None
+    if saved != now:
+        return f"{prefix.rstrip('.')}: {saved!r} in the run, {now!r} now"
+    return None
+
+
+# --- the folder ---------------------------------------------------------------------------------
+
+
+class RunFolder:
+    """The folder of one training run, from `open` (lock, checks) to `close` (unlock).
+
+    path: the folder; created if missing. overwrite: empty a folder that holds a run first.
+    resume: continue the run in the folder from its checkpoint (or from the start if it was
+    cut before its first episode ended). resume_command: the command printed when the run is
+    cut, pasted to resume it (default: the matching `explore-kit train` call).
+    """
+
+    def __init__(self, path, *, overwrite: bool = False, resume: bool = False,
+                 resume_command: str | None = None):
+        if overwrite and resume:
+            raise ValueError("Pass either overwrite or resume, not both.")
+        self.path = Path(path)
+        self.overwrite, self.resume = overwrite, resume
+        self.resume_command = resume_command
+        self.lock = FolderLock(self.path)
+        self.context: dict | None = None
+        self.logs: dict[str, CsvLog] = {}
+
+    def file(self, name: str) -> Path:
+        return self.path / name
+
+    # opening
+
+    def open(self, context: dict) -> dict | None:
+        """Lock the folder and check it against this run; returns the checkpoint to resume from
+        (None: start at episode 0).
+
+        context: {"map", "reward", "seed", "config"} as JSON values. ValueError in one sentence
+        if the folder holds another run, or a run while neither overwrite nor resume is set.
+        """
+        if self.path.exists() and not self.path.is_dir():
+            raise ValueError(f"Output path '{self.path}' is a file, not a folder.")
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.lock.acquire(" ".join([Path(sys.argv[0]).name, *sys.argv[1:]]))
+        try:
+            return self._prepare(context)
+        except BaseException:
+            self.lock.release()
+            raise
+
+    def _prepare(self, context: dict) -> dict | None:
+        self.context = json.loads(json.dumps(context))  # tuples become lists, as in the file
+        self._remove_temporaries()
+        saved = self._saved_context()
+        if self.overwrite:
+            self._empty()
+        elif self.resume:
+            if saved is None:
+                raise ValueError(f"Cannot resume: '{self.path}' holds no run (no {CONFIG_FILE}); "
+                                 f"drop --resume to start one.")
+            differs = first_difference(saved, self.context)
+            if differs:
+                raise ValueError(f"Cannot resume the run in '{self.path}': its {differs}; pass "
+                                 f"the options it was started with, or --overwrite.")
+            if self.is_complete():
+                raise ValueError(f"The run in '{self.path}' is complete: nothing to resume.")
+        elif saved is not None or self.file(LOG_FILE).exists():
+            if self.is_complete():
+                raise ValueError(f"Output folder '{self.path}' already holds a complete run: "
+                                 f"pass --overwrite to replace it.")
+            raise ValueError(f"Output folder '{self.path}' already holds an unfinished run: "
+                             f"pass --resume to continue it or --overwrite to start again.")
+        checkpoint = self._load_checkpoint() if self.resume else None
+        self._write_config()
+        return checkpoint
+
+    def check_same_run(self, context: dict) -> None:
+        """ValueError naming what differs if the folder's run is not `context`'s."""
+        saved = self._saved_context()
+        differs = first_difference(saved or {}, json.loads(json.dumps(context)))
+        if differs:
+            raise ValueError(f"Run folder '{self.path}' holds another run (its {differs}): "
+                             f"pass --overwrite to train it again.")
+
+    def _remove_temporaries(self) -> None:
+        """Remove the temporary files of writes cut by a killed process (`atomic_write`'s
+        .NAME.PID.tmp): with the lock held, no other process is writing them."""
+        for name in RUN_FILES:
+            for temporary in self.path.glob(f".{name}.*.tmp"):
+                pid = temporary.name[len(name) + 2:-len(".tmp")]
+                if pid.isdigit() and not _alive(int(pid)):
+                    temporary.unlink(missing_ok=True)
+
+    def _saved_context(self) -> dict | None:
+        path = self.file(CONFIG_FILE)
+        if not path.is_file():  # missing, or not a regular file (never read a device)
+            return None
+        try:
+            saved = json.loads(path.read_text())
+        except ValueError:
+            raise ValueError(f"'{path}' is not valid JSON: pass --overwrite to start the run "
+                             f"again.") from None
+        context = {key: saved.get(key) for key in ("map", "reward", "seed", "config")}
+        try:  # a config stored before a field was added reads with that field's default
+            from explore_kit.config import from_dict
+
+            context["config"] = json.loads(json.dumps(from_dict(context["config"]).to_dict()))
+        except (ValueError, TypeError, AttributeError):
+            pass  # unknown fields: compared as stored, so the refusal names them
+        return context
+
+    def _empty(self) -> None:
+        """Remove everything in the folder but the lock, if it is a run folder (or empty)."""
+        entries = [p for p in self.path.iterdir() if p.name != LOCK_FILE]
+        known = set(RUN_FILES) | {"tests", "made_by.json"}
+        strangers = [p.name for p in entries if p.name not in known and not p.name.startswith(".")]
+        if strangers:
+            raise ValueError(f"Refusing to empty '{self.path}' for --overwrite: it holds "
+                             f"{strangers[0]!r}, which no run writes; choose another --out.")
+        for entry in entries:
+            shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
+
+    def _write_config(self) -> None:
+        text = json.dumps({**self.context, "resume_command": self.resume_command}, indent=2)
+        atomic_write(self.file(CONFIG_FILE), text.encode())
+
+    def is_complete(self) -> bool:
+        """True if the run ended: last.pt is written and no checkpoint is left."""
+        return self.file(LAST_FILE).exists() and not self.file(CHECKPOINT_FILE).exists()
+
+    # logs and policies
+
+    def open_logs(self, first_episode: int, validation: bool) -> None:
+        """Open log.csv (and validation.csv) for episodes from `first_episode` on: rows of
+        later episodes, left by a run cut after logging them, are dropped."""
+        files = {LOG_FILE: LOG_COLUMNS, **({VALIDATION_FILE: VALIDATION_COLUMNS} if validation else {})}
+        for name, columns in files.items():
+            append = first_episode > 0 and self.file(name).exists()
+            if append:
+                truncate_log(self.file(name), first_episode)
+            self.logs[name] = CsvLog(self.file(name), columns, append=append)
+
+    def log_episode(self, row: dict) -> None:
+        self.logs[LOG_FILE].write(row)
+
+    def log_validation(self, check: dict) -> None:
+        self.logs[VALIDATION_FILE].write(check)
+
+    def save_policy(self, name: str, agent) -> None:
+        """The agent's state_dict as `name` (best.pt, best_paper.pt, last.pt), atomically;
+        `agent.load_policy` reads it."""
+        save_torch(self.file(name), agent.state_dict())
+
+    # checkpoints
+
+    def _load_checkpoint(self) -> dict | None:
+        path = self.file(CHECKPOINT_FILE)
+        if not path.exists():
+            return None  # cut before its first episode ended: start again from episode 0
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as error:
+            raise ValueError(f"Checkpoint '{path}' is corrupt or not an explore_kit "
+                             f"checkpoint ({type(error).__name__}): pass --overwrite to start "
+                             f"again.") from error
+        if not isinstance(state, dict) or state.get("format") != 1 or "replay" not in state:
+            raise ValueError(f"Checkpoint '{path}' was not written by this version of "
+                             f"explore_kit: pass --overwrite to start again.")
+        return state
+
+    def save_checkpoint(self, state: dict, buffer, added: int) -> None:
+        """Write `state` and the replay transitions added since the last checkpoint.
+
+        state: the run's state as tensors and JSON strings (`torch.load(weights_only=True)`
+        must read it). buffer: the ReplayBuffer; added: transitions added since the last call.
+        """
+        slots = _last_slots(buffer, added)
+        replay = {"next_index": buffer.next_index, "size": buffer.size,
+                  "slots": torch.from_numpy(slots)}
+        for name in _REPLAY_FIELDS:
+            replay[name] = torch.from_numpy(getattr(buffer, name)[slots].copy())
+        save_torch(self.file(CHECKPOINT_FILE), {**state, "format": 1, "replay": replay})
+        _patch_replay_file(self.file(REPLAY_FILE), buffer, replay)
+
+    def restore_replay(self, checkpoint: dict, buffer) -> None:
+        """Fill `buffer` from replay.npy and the checkpoint's last transitions."""
+        replay = checkpoint["replay"]
+        path = self.file(REPLAY_FILE)
+        if not path.exists() and int(replay["size"]) > len(replay["slots"]):
+            raise ValueError(f"The replay memory '{path}' is missing: pass --overwrite to start "
+                             f"again.")
+        ring = _patch_replay_file(path, buffer, replay)
+        for name in _REPLAY_FIELDS:
+            getattr(buffer, name)[:] = ring[name]
+        buffer.next_index, buffer.size = int(replay["next_index"]), int(replay["size"])
+
+    # ending
+
+    def finish(self) -> None:
+        """The run is complete: nothing is left to resume."""
+        self.file(CHECKPOINT_FILE).unlink(missing_ok=True)
+        self.file(REPLAY_FILE).unlink(missing_ok=True)
+
+    def close(self) -> None:
+        """Close the logs and release the lock."""
+        for log in self.logs.values():
+            log.close()
+        self.logs = {}
+        self.lock.release()
+
+    def print_resume_hint(self, episode: int) -> None:
+        print(f"\nStopped in episode {episode}; episodes 0 to {episode - 1} are kept in "
+              f"{self.path}. Resume with: {self.resume_command}")
+
+
+_REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "done")
+
+
+def _last_slots(buffer, added: int) -> np.ndarray:
+    """The buffer slots written by the last `added` transitions, oldest first."""
+    count = min(int(added), buffer.capacity)
+    return (buffer.next_index - count + np.arange(count)) % buffer.capacity
+
+
+def _replay_dtype(buffer) -> np.dtype:
+    return np.dtype([(name, getattr(buffer, name).dtype, getattr(buffer, name).shape[1:])
+                     for name in _REPLAY_FIELDS])
+
+
+def _patch_replay_file(path: Path, buffer, replay: dict):
+    """Write the checkpoint's transitions into their slots of replay.npy (created if missing),
+    fsync it, and return the file as a read-only memory map."""
+    dtype, shape = _replay_dtype(buffer), (buffer.capacity,)
+    if path.exists():
+        ring = np.load(path, mmap_mode="r")
+        if ring.dtype != dtype or ring.shape != shape:
+            raise ValueError(f"The replay memory '{path}' does not fit this run (another "
+                             f"buffer size or scan length): pass --overwrite to start again.")
+    else:
+        np.lib.format.open_memmap(path, mode="w+", dtype=dtype, shape=shape).flush()
+        ring = np.load(path, mmap_mode="r")
+    slots = replay["slots"].numpy()
+    if len(slots):
+        records = np.empty(len(slots), dtype)
+        for name in _REPLAY_FIELDS:
+            records[name] = replay[name].numpy()
+        # The slots are consecutive but for one wrap: at most two writes.
+        breaks = np.flatnonzero(np.diff(slots) != 1) + 1
+        with open(path, "r+b") as file:
+            for run_slots, run_records in zip(np.split(slots, breaks), np.split(records, breaks)):
+                file.seek(ring.offset + int(run_slots[0]) * dtype.itemsize)
+                file.write(run_records.tobytes())
+            file.flush()
+            os.fdatasync(file.fileno()) if hasattr(os, "fdatasync") else os.fsync(file.fileno())
+    return ring

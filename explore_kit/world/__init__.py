@@ -1,0 +1,5 @@
+"""The world: maps, the pybullet simulator, the LiDAR, explored area, reachable space, start sets
+and the gymnasium env `ExploreEnv`.
+
+Everything a robot needs to drive and see; nothing here knows of networks or training.
+"""

@@ -1,0 +1,173 @@
+"""`ExploreEnv`: the paper's exploration task as a gymnasium environment (Sec. III-B to III-D).
+
+Observation: the 200 LiDAR ranges divided by the maximum range, float32 in [0, 1] (S_t).
+Actions: 0 forward, 1 rotate left, 2 rotate right (Sec. III-C).
+Reward: Eq. 8, -100 on collision and 0 otherwise; a collision ends the episode.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from explore_kit.config import EnvConfig
+from explore_kit.world.coverage import CoverageGrid
+from explore_kit.world.maps import OccupancyMap, check_start, load_map, resolve_map_path, world_to_cell
+from explore_kit.world.sim import World, beam_endpoints
+
+BEFORE_RESET = "Cannot call env.step() before calling env.reset()"
+"""gymnasium's own words (the OrderEnforcing wrapper's ResetNeeded)."""
+
+
+def extrinsic_reward(collided: bool, config: EnvConfig) -> float:
+    """Eq. 8: R_ext = -100 if the robot collided, else 0."""
+    return config.collision_reward if collided else 0.0
+
+
+def check_action(action) -> int:
+    """The action as a Python int, or a ValueError if it is not one of 0, 1, 2."""
+    if isinstance(action, np.ndarray) and action.shape == ():
+        action = action.item()
+    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+        raise ValueError(f"Action must be an integer 0 (forward), 1 (left) or 2 (right), got {action!r}.")
+    if not 0 <= action <= 2:
+        raise ValueError(f"Action must be 0 (forward), 1 (left) or 2 (right), got {action}.")
+    return int(action)
+
+
+class ExploreEnv(gym.Env):
+    """A differential-drive robot with a 200-beam LiDAR exploring an occupancy map.
+
+    `map` is a built-in name ("map1", "map2", "real/tb3_sandbox", ...), a YAML path or an
+    OccupancyMap. `info` of reset and step holds `pose` (x [m], y [m], heading [rad]),
+    `collided`, `coverage` (explored fraction of free cells), `coverage_m2` and `step`.
+    `reset(options={"pose": (x, y, heading)})` starts from a given pose. `step` before the
+    first `reset`, or after an episode ended (terminated or truncated), raises
+    gymnasium.error.ResetNeeded. The map's `start` is checked against the robot's body and
+    config.start_clearance_m (`maps.check_start`) the first time an episode starts from it.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(self, map: str | OccupancyMap = "map1", config: EnvConfig | None = None,
+                 render_mode: str | None = None):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}.")
+        self.config = config if config is not None else EnvConfig()
+        self.map = load_map(map)
+        self._map_source = (f"Map '{self.map.name}'" if isinstance(map, OccupancyMap)
+                            else f"Map file '{resolve_map_path(map)}'")
+        self._start_checked = False
+        self._reset_needed: str | None = BEFORE_RESET  # why step() is refused, or None
+        self.render_mode = render_mode
+        self.world = World(self.map, self.config, gui=render_mode == "human")
+        self.coverage = CoverageGrid(self.map, self.world.beam_angles, self.config.max_range_m)
+        self.observation_space = gym.spaces.Box(0.0, 1.0, (self.config.n_beams,), np.float32)
+        self.action_space = gym.spaces.Discrete(3)
+        self.steps = 0
+        self.pose = (0.0, 0.0, 0.0)
+        self.ranges = np.ones(self.config.n_beams, dtype=np.float32)
+        self.collided = False
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._reset_needed = BEFORE_RESET  # until this reset has finished
+        super().reset(seed=seed)
+        pose = (options or {}).get("pose")
+        if pose is None:
+            if self.config.random_start or self.map.start is None:
+                pose = self.map.sample_free_pose(self.np_random, self.config.start_clearance_m)
+            else:
+                if not self._start_checked:
+                    robot = self.world.robot
+                    check_start(self.map, robot.body_length_m, robot.body_width_m,
+                                self.config.start_clearance_m, self._map_source)
+                    self._start_checked = True
+                pose = self.map.start
+        self.world.reset_robot(*pose)
+        self.steps = 0
+        self.collided = False
+        self.coverage.reset()
+        self._observe()
+        self._reset_needed = None
+        return self.ranges.copy(), self._info()
+
+    def step(self, action):
+        if self._reset_needed is not None:
+            raise gym.error.ResetNeeded(self._reset_needed)
+        self.world.step(check_action(action))
+        self.steps += 1
+        self.collided = self.world.in_collision()
+        self._observe()
+        reward = extrinsic_reward(self.collided, self.config)
+        terminated = self.collided
+        truncated = not terminated and self.steps >= self.config.max_steps
+        if terminated or truncated:
+            end = (f"a collision at step {self.steps}" if terminated
+                   else f"truncated at max_steps={self.config.max_steps}")
+            self._reset_needed = (f"Cannot call env.step() after the episode ended ({end}): "
+                                  f"call env.reset() first")
+        return self.ranges.copy(), reward, terminated, truncated, self._info()
+
+    def _observe(self) -> None:
+        """Read the pose, cast the LiDAR and update the explored area."""
+        self.pose = self.world.pose()
+        self.ranges = self.world.scan(self.pose)
+        self.coverage.update(self.pose, self.ranges)
+
+    def _info(self) -> dict:
+        return {
+            "pose": self.pose,
+            "collided": self.collided,
+            "coverage": self.coverage.fraction,
+            "coverage_m2": self.coverage.area_m2,
+            "step": self.steps,
+        }
+
+    def scan_points(self) -> np.ndarray:
+        """World (x, y) [m] of the current scan's hits, float32 (n_hits, 2); misses left out."""
+        hit = self.ranges < 1.0
+        dist = self.ranges[hit] * self.config.max_range_m
+        return np.stack(beam_endpoints(self.pose, self.world.beam_angles[hit], dist),
+                        axis=1).astype(np.float32)
+
+    def render(self):
+        """Top-down RGB image (uint8, rows x cols x 3) in "rgb_array" mode; None otherwise."""
+        if self.render_mode != "rgb_array":
+            return None
+        return top_down_image(self.map, self.coverage.explored, self.pose, self.scan_points())
+
+    def close(self):
+        self.world.close()
+
+
+def top_down_image(occ_map: OccupancyMap, explored: np.ndarray, pose, scan_xy: np.ndarray,
+                   max_side_px: int = 480) -> np.ndarray:
+    """Draw walls (dark), explored cells (light blue), scan hits (red) and the robot (green)."""
+    rows, cols = occ_map.shape
+    scale = max(1, max_side_px // max(rows, cols))
+    img = np.full((rows, cols, 3), 255, dtype=np.uint8)
+    img[explored] = (190, 220, 255)
+    img[occ_map.occupied] = (40, 40, 40)
+    img = img.repeat(scale, axis=0).repeat(scale, axis=1)
+    px_per_m = scale / occ_map.resolution_m
+
+    def to_px(x, y):
+        """(row, col) of the image pixels holding world points [m]: cells `scale` times finer."""
+        v, u = world_to_cell(x, y, occ_map.origin_m, occ_map.resolution_m / scale, rows * scale)
+        return np.clip(v, 0, rows * scale - 1), np.clip(u, 0, cols * scale - 1)
+
+    if len(scan_xy):
+        v, u = to_px(scan_xy[:, 0], scan_xy[:, 1])
+        img[v, u] = (220, 30, 30)
+    x, y, heading = pose
+    radius_px = max(2, int(0.22 * px_per_m))
+    t = np.linspace(0, 2 * math.pi, 60)
+    for r in range(radius_px + 1):
+        v, u = to_px(x + r / px_per_m * np.cos(t), y + r / px_per_m * np.sin(t))
+        img[v, u] = (30, 160, 60)
+    along = np.linspace(0, 0.4, 30)
+    v, u = to_px(x + along * math.cos(heading), y + along * math.sin(heading))
+    img[v, u] = (0, 0, 0)
+    return img

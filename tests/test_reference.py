@@ -3,12 +3,17 @@
 Reruns the first episodes of seed 0 with the manifest's preset and compares the log rows with
 results/. What it guards: the env and its start poses, the epsilon-greedy draws, the rewards,
 the Double DQN update and the curiosity (intrinsic reward, forward-model loss) of the paper
-preset; a change to any of them changes these numbers. With the versions of Python, torch,
-numpy and pybullet that made results/ the rows match byte for byte (but the wall time). With
-other versions floating-point results differ in the last bits, so counts (episode, steps,
-return) must still match exactly, areas to 1e-6 and losses and intrinsic rewards to 1e-3,
-relative: bits of difference in a loss stay far below that over six episodes, while any
-change to the protocol moves these numbers by much more.
+preset; a change to any of them changes these numbers.
+
+Where the rows are identical: with the versions of Python, torch, numpy and pybullet that made
+results/, on a CPU of the same kind (torch's CPU capability and the vendor, which choose torch's
+and MKL's kernels; the manifest's "cpu"), the rows match byte for byte (but the wall time).
+Anywhere else floating-point sums run in another order and differ in the last bits (measured:
+on an AVX2-only AMD CPU the first episode's coverage reads 0.9194534144 against ...146), so
+counts (episode, steps, return) must still match exactly, areas to 1e-6 and losses and
+intrinsic rewards to 1e-3, relative: bits of difference in a loss stay far below that over six
+episodes, while any change to the protocol moves these numbers by much more. A manifest that
+did not record its CPU (results/ made before the CPU was recorded) is compared the second way.
 """
 
 import json
@@ -20,7 +25,7 @@ import pytest
 from explore_kit.config import from_dict, paper
 from explore_kit.store.logs import read_log
 from explore_kit.store.reference import RESULTS_DIR, has_reference, run_folder
-from explore_kit.experiments.reproduce import versions_differ
+from explore_kit.store.manifest import versions_differ
 from explore_kit.store.run_folder import LOG_FILE
 from explore_kit.learn.train import train
 

@@ -512,7 +512,7 @@ def main(json_path: str | None = None, quick: bool = False) -> dict:
     results["bench_cpu_s"] = time.process_time() - cpu
     print(format_table(results))
     if json_path:
-        from explore_kit.experiments.reproduce import git_commit, package_versions
+        from explore_kit.store.manifest import git_commit, package_versions
 
         commit, uncommitted = git_commit()
         results = {**results, "commit": commit, "uncommitted_changes": uncommitted,

@@ -28,6 +28,8 @@ from explore_kit.experiments.executors import check_backend, run_tasks
 from explore_kit.config import TrainConfig, paper
 from explore_kit.evaluate.protocol import load_start_set, map_slug, run_on_starts, save_results
 from explore_kit.store.logs import read_log
+from explore_kit.store.manifest import (cpu_platform, git_commit, invocation_command,  # noqa: F401
+                                        package_versions, versions_differ)
 from explore_kit.store.run_folder import (BEST_FILE, BEST_PAPER_FILE, CONFIG_FILE, LOG_FILE, FolderLock, RunFolder,
                          run_name)
 from explore_kit.learn.train import REWARDS, evaluate, random_policy_baseline
@@ -232,58 +234,6 @@ def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, reco
     return summary
 
 
-def package_versions() -> dict:
-    """Versions of Python and of the packages that can change the numbers."""
-    import platform
-    from importlib.metadata import PackageNotFoundError, version
-
-    versions = {"python": platform.python_version()}
-    for name in ("explore_kit", "torch", "numpy", "pybullet", "rerun-sdk", "gymnasium"):
-        try:
-            versions[name] = version(name)
-        except PackageNotFoundError:
-            versions[name] = None
-    return versions
-
-
-VERSION_KEYS = ("python", "torch", "numpy", "pybullet")
-"""What can change the numbers of a run with the same seed: results are bit for bit the same
-only with the same versions of these."""
-
-
-def versions_differ(out_dir) -> dict:
-    """{package: (saved, now)} where out_dir/manifest.json's versions differ from this
-    machine's (empty: a rerun here gives the same numbers, bit for bit)."""
-    manifest = Path(out_dir) / "manifest.json"
-    if not manifest.is_file():
-        return {}
-    saved, now = json.loads(manifest.read_text())["versions"], package_versions()
-    return {k: (saved.get(k), now.get(k)) for k in VERSION_KEYS if saved.get(k) != now.get(k)}
-
-
-def git_commit() -> tuple[str | None, bool]:
-    """The checkout's commit, and whether library or map files have uncommitted changes."""
-    import subprocess
-
-    root = Path(__file__).resolve().parents[2]
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                                text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "explore_kit", "maps"],
-                               cwd=root, capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None, False
-    return commit, bool(dirty)
-
-
-def invocation_command() -> str:
-    """This process's command line, as the user typed it ("explore-kit study --out ...")."""
-    import sys
-
-    return ("explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
-            else " ".join(sys.argv))
-
-
 def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=None) -> Path:
     """manifest.json: the command, commit (as `git_commit()` returns it when this call began),
     seeds, config, package versions and wall time; every earlier call that worked on the same
@@ -306,6 +256,7 @@ def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=N
         "seeds": list(seeds),
         "config": config.to_dict(),
         "versions": package_versions(),
+        "cpu": cpu_platform(),
         "wall_s": wall_s,
         "cpus": default_jobs(),
         "invocations": earlier + [{"command": command, "commit": commit,

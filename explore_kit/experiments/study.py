@@ -194,7 +194,8 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
     per core); progress: one bar per population. Finished runs are kept, so a cut study goes on
     where it stopped when called again (overwrite=True starts every run anew).
     """
-    from explore_kit.experiments.reproduce import TEST_MAPS, default_jobs, git_commit, invocation_command, package_versions
+    from explore_kit.experiments.reproduce import TEST_MAPS, default_jobs
+    from explore_kit.store.manifest import git_commit, invocation_command, package_versions
 
     check_backend(backend, address)
     arms = check_arms(arms)
@@ -241,7 +242,7 @@ def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, backen
            progress=False):
     """Train every sweep run, score each on Map-1's validation starts; ({arm: value}, rows)."""
     from explore_kit.store.logs import format_row
-    from explore_kit.experiments.reproduce import git_commit
+    from explore_kit.store.manifest import git_commit
 
     plan = [(arm, value, seed) for arm in arms if ARMS[arm].scale_field
             for value in ARMS[arm].sweep[:sweep_values] for seed in sweep_seeds]

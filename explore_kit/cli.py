@@ -282,6 +282,15 @@ def _cmd_baseline(args) -> int:
     return 0
 
 
+def _cmd_snapshot(args) -> int:
+    """One episode of a recording as a PNG (or GIF): map, explored cells, paths, last pose."""
+    from explore_kit.show.snapshot import snapshot
+
+    out = snapshot(args.rrd, args.out, episode=args.episode, roots=args.roots, frames=args.frames)
+    print(f"wrote {out}")
+    return 0
+
+
 TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")  # reproduce.TEST_MAPS, without importing torch
 BASELINE_NAMES = ("random", "spin", "reflex", "wall", "frontier")  # reproduce.BASELINE_NAMES
 
@@ -388,6 +397,14 @@ def build_parser() -> argparse.ArgumentParser:
     base.add_argument("--seed", type=_seed, default=0, help="0 to 2**32 - 1 (default 0)")
     base.add_argument("--random-start", action="store_true", help="random free start poses")
     base.set_defaults(func=_cmd_baseline)
+
+    snap = sub.add_parser("snapshot", help="one episode of a .rrd recording as a PNG or GIF")
+    snap.add_argument("rrd", help="a recording, e.g. results/test_map2.rrd")
+    snap.add_argument("--out", required=True, help="the picture: NAME.png, or NAME.gif (frames over steps)")
+    snap.add_argument("--episode", type=_non_negative_int, help="default: the first logged episode")
+    snap.add_argument("--roots", type=_names, help="roots to draw, e.g. curiosity,extrinsic (default: all)")
+    snap.add_argument("--frames", type=_positive_int, default=40, help="GIF frames (default 40)")
+    snap.set_defaults(func=_cmd_snapshot)
 
     demo = sub.add_parser("demo", help="random driving on a map, printing the explored area")
     demo.add_argument("--map", default="map1", help="built-in map name or YAML path")

@@ -77,6 +77,21 @@ def test_every_study_arm_trains_in_one_population_as_it_trains_alone(tmp_path):
         assert_same_run_folders(tmp_path / "alone" / folder.name, folder)
 
 
+def test_a_dqn_target_population_writes_what_each_run_writes_alone(tmp_path):
+    """AgentConfig.target "dqn" (Eq. 6): the population's members equal train() alone."""
+    config = tiny(target="dqn")
+    runs = [("curiosity", 0, tmp_path / "pop" / "c0"), ("extrinsic", 1, tmp_path / "pop" / "e1")]
+    rows = train_population(config, runs=runs)
+    for (reward, seed, folder), got in zip(runs, rows):
+        alone = train(config, reward=reward, seed=seed, out_dir=tmp_path / "alone" / folder.name,
+                      progress=False)
+        assert exact(got) == exact(alone)
+        assert_same_run_folders(tmp_path / "alone" / folder.name, folder)
+    # And the target matters: the double DQN run of the same seed logs other losses.
+    double = train(tiny(), reward="extrinsic", seed=1, progress=False)
+    assert exact(double) != exact(rows[1])
+
+
 def cut_after(monkeypatch, episodes):
     """Ctrl-C right after the checkpoint of episode `episodes` - 1 is written."""
     written = []
@@ -133,7 +148,7 @@ def test_a_population_of_one_is_train_and_resumes_either_way(tmp_path, monkeypat
     (lambda c: replace(c, agent=replace(c.agent, backend="torch")), "backend 'torch'"),
     (lambda c: replace(c, memory=2), "does not implement memory 2"),
     (lambda c: replace(c, curiosity=replace(c.curiosity, relabel=True)), "does not implement curiosity.relabel True"),
-    (lambda c: replace(c, agent=replace(c.agent, target="dqn")), "does not implement agent.target 'dqn'"),
+    (lambda c: replace(c, agent=replace(c.agent, target="dqn")), "must agree on agent.target"),
 ])
 def test_runs_that_cannot_share_a_stack_are_refused_before_training(tmp_path, change, words):
     runs = [("curiosity", 0, tmp_path / "a", None), ("curiosity", 1, tmp_path / "b", change(tiny()))]

@@ -190,11 +190,16 @@ class ReplayBuffer:
         self.next_index = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
-    def sample(self, batch_size: int) -> Batch:
-        """`batch_size` transitions drawn uniformly, with replacement, by `rng`."""
+    def draw(self, batch_size: int) -> np.ndarray:
+        """The indices of `batch_size` stored transitions, uniform, with replacement, by `rng`
+        (what `sample` takes; a population copies those rows into its stacked batch)."""
         if self.size == 0:
             raise ValueError("Cannot sample from an empty replay buffer: add transitions first.")
-        index = self.rng.integers(0, self.size, size=batch_size)
+        return self.rng.integers(0, self.size, size=batch_size)
+
+    def sample(self, batch_size: int) -> Batch:
+        """`batch_size` transitions drawn uniformly, with replacement, by `rng`."""
+        index = self.draw(batch_size)
         # Fancy indexing copies, so torch.from_numpy can share those copies without another one.
         return Batch(torch.from_numpy(self.obs[index]), torch.from_numpy(self.action[index]),
                      torch.from_numpy(self.reward[index]), torch.from_numpy(self.next_obs[index]),
@@ -230,10 +235,12 @@ def dqn_target(target_net: QNetwork, reward, next_obs, done, gamma: float) -> to
     The same network picks and evaluates the best next action, so noise in its estimates
     pushes Y up (the overestimation of Sec. II-B). (1 - done) drops the bootstrap term at a
     terminal state. reward (B,), next_obs (B, n_inputs), done (B,) in {0, 1}; returns Y (B,)
-    in reward units, without an autograd graph (a target is held fixed).
+    in reward units, without an autograd graph (a target is held fixed). A population passes
+    K runs at once: a `fastnets.StackedMLP` and (K, B) stacks, Y (K, B); actions are the
+    last dimension.
     """
     reward, next_obs, done = _as_float(reward), _as_float(next_obs), _as_float(done)
-    next_value = target_net.predict(next_obs).max(dim=1).values
+    next_value = target_net.predict(next_obs).max(dim=-1).values
     return reward + gamma * (1.0 - done) * next_value
 
 
@@ -246,12 +253,22 @@ def double_dqn_target(online_net: QNetwork, target_net: QNetwork, reward, next_o
     The online net (weights w_t) selects the best next action, the target net (w'_t)
     evaluates it. (1 - done) drops the bootstrap term at a terminal state (a collision ends the
     episode); a truncated episode still bootstraps. reward (B,), next_obs (B, n_inputs),
-    done (B,) in {0, 1}; returns Y (B,) in reward units, without an autograd graph.
+    done (B,) in {0, 1}; returns Y (B,) in reward units, without an autograd graph. As
+    `dqn_target`, K runs at once with StackedMLPs and (K, B) stacks.
     """
     reward, next_obs, done = _as_float(reward), _as_float(next_obs), _as_float(done)
-    best_next_action = online_net.predict(next_obs).argmax(dim=1, keepdim=True)
-    next_value = target_net.predict(next_obs).gather(1, best_next_action).squeeze(1)
+    best_next_action = online_net.predict(next_obs).argmax(dim=-1, keepdim=True)
+    next_value = target_net.predict(next_obs).gather(-1, best_next_action).squeeze(-1)
     return reward + gamma * (1.0 - done) * next_value
+
+
+def td_target(kind: str, online_net, target_net, reward, next_obs, done,
+              gamma: float) -> torch.Tensor:
+    """The target Y of AgentConfig.target `kind`: "double" (the paper's) `double_dqn_target`,
+    Eq. 7; "dqn" `dqn_target`, Eq. 6. Shapes as those take them; reward units."""
+    if kind == "dqn":
+        return dqn_target(target_net, reward, next_obs, done, gamma)
+    return double_dqn_target(online_net, target_net, reward, next_obs, done, gamma)
 
 
 def td_loss(q: torch.Tensor, target: torch.Tensor, loss: str = "huber") -> torch.Tensor:
@@ -262,12 +279,37 @@ def td_loss(q: torch.Tensor, target: torch.Tensor, loss: str = "huber") -> torch
     gradient is d clipped to [-1, 1]: DQN's error clipping (Mnih et al., 2015). A -100 collision
     then moves the weights no harder than any other large error. loss "mse": mean of d^2.
     (`fastnets.td_loss_grad` is its gradient with respect to q, by hand.)
+    K runs at once: q and target (K, B) give the loss of each run, (K,), the mean of its row.
     """
+    if loss not in LOSSES:
+        raise ValueError(f"Unknown TD loss {loss!r}: use 'huber' or 'mse'.")
+    if q.dim() == 2:  # a stack of K runs: each run's own mean over its B rows
+        if loss == "huber":
+            return F.huber_loss(q, target, delta=1.0, reduction="none").mean(dim=1)
+        return F.mse_loss(q, target, reduction="none").mean(dim=1)
     if loss == "huber":
         return F.huber_loss(q, target, delta=1.0)
-    if loss == "mse":
-        return F.mse_loss(q, target)
-    raise ValueError(f"Unknown TD loss {loss!r}: use 'huber' or 'mse'.")
+    return F.mse_loss(q, target)
+
+
+def fast_q_update(layers, optimizer, obs: torch.Tensor, action: torch.Tensor,
+                  target: torch.Tensor, loss: str) -> torch.Tensor:
+    """One fast-backend gradient step on td_loss(Q(S_t, A_t; w), Y); returns the loss.
+
+    layers: a `fastnets.FlatMLP` with its `fastnets.Adam` (one run: obs (B, n_inputs),
+    action and target (B,), a 0-d loss), or a `fastnets.StackedMLP` with its
+    `fastnets.StackedAdam` (K runs: (K, B, n_inputs), (K, B), a loss per run (K,)).
+    Only the Q-value of the action taken gets a gradient (`fastnets.td_loss_grad`).
+    """
+    activations = layers.activations(obs)
+    action = action.unsqueeze(-1)
+    q = activations[-1].gather(-1, action).squeeze(-1)  # Q(S_t, A_t)
+    losses = td_loss(q, target, loss)
+    grad_q = fastnets.td_loss_grad(q, target, loss)
+    layers.backward(activations, torch.zeros_like(activations[-1]).scatter_(
+        -1, action, grad_q.unsqueeze(-1)))
+    optimizer.step()
+    return losses
 
 
 def _as_float(x) -> torch.Tensor:
@@ -360,9 +402,8 @@ class DDQNAgent(SavesStateDict):
         (the online net picks the next action, the target net values it). "dqn": Eq. 6,
         `dqn_target` (the target net does both), to compare the two on the robot.
         """
-        if self.target_kind == "dqn":
-            return dqn_target(self.target, reward, next_obs, done, self.gamma)
-        return double_dqn_target(self.online, self.target, reward, next_obs, done, self.gamma)
+        return td_target(self.target_kind, self.online, self.target, reward, next_obs, done,
+                         self.gamma)
 
     def dqn_target(self, reward, next_obs, done) -> torch.Tensor:
         """Eq. 6 with this agent's target net, for comparison (see `dqn_target`)."""
@@ -387,17 +428,8 @@ class DDQNAgent(SavesStateDict):
 
     def _fast_update(self, batch: Batch, target: torch.Tensor) -> float:
         """`update` on the fast backend: the same loss, its gradient by hand (fastnets)."""
-        layers = self.online.layers
-        activations = layers.activations(batch.obs)
-        action = batch.action.unsqueeze(1)
-        q = activations[-1].gather(1, action).squeeze(1)
-        loss = td_loss(q, target, self.config.loss)
-        # Only the Q-value of the action taken gets a gradient.
-        grad_q = fastnets.td_loss_grad(q, target, self.config.loss)
-        layers.backward(activations, torch.zeros_like(activations[-1]).scatter_(
-            1, action, grad_q.unsqueeze(1)))
-        self.optimizer.step()
-        return float(loss)
+        return float(fast_q_update(self.online.layers, self.optimizer, batch.obs, batch.action,
+                                   target, self.config.loss))
 
     def sync_target(self) -> None:
         """w' <- w: copy the online weights into the target network (every 7 episodes)."""

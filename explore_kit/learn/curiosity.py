@@ -42,6 +42,23 @@ def action_feature(action, n_actions: int = 3) -> torch.Tensor:
     return (action.to(torch.float32) / (n_actions - 1)).reshape(*action.shape, 1)
 
 
+def forward_model_input(obs, action, n_actions: int = 3, out: torch.Tensor | None = None
+                        ) -> torch.Tensor:
+    """concat(S_t, action_feature(A_t)): the forward model's obs_dim + 1 inputs.
+
+    obs: scans (..., obs_dim), ranges in [0, 1]; action: indices (...,), the same leading
+    shape: one transition, a batch (B,) or K runs' batches (K, B). Returns float32
+    (..., obs_dim + 1), written into `out` if given (a buffer reused every step).
+    """
+    obs = torch.as_tensor(obs, dtype=torch.float32)
+    feature = action_feature(action, n_actions)
+    if out is None:
+        return torch.cat((obs, feature), dim=-1)
+    out[..., :-1] = obs
+    out[..., -1:] = feature
+    return out
+
+
 def prediction_error(pred: torch.Tensor, target: torch.Tensor, error: str = "mse") -> torch.Tensor:
     """Eq. 9: the mean over the n scan dimensions of the error between S'_t+1 and S_t+1.
 
@@ -82,10 +99,9 @@ class ForwardModel(nn.Module):
         self.sizes, self.backend = self.layers.sizes, backend
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
 
-    def inputs(self, obs, action) -> torch.Tensor:
-        """concat(S_t, action_feature(A_t)): (obs_dim + 1,) or (B, obs_dim + 1)."""
-        obs = torch.as_tensor(obs, dtype=torch.float32)
-        return torch.cat((obs, action_feature(action, self.n_actions)), dim=-1)
+    def inputs(self, obs, action, out: torch.Tensor | None = None) -> torch.Tensor:
+        """`forward_model_input`: (obs_dim + 1,) or (B, obs_dim + 1), into `out` if given."""
+        return forward_model_input(obs, action, self.n_actions, out)
 
     def forward(self, obs, action) -> torch.Tensor:
         """S'_t+1 predicted from S_t and A_t: (obs_dim,) or (B, obs_dim) ranges."""
@@ -121,10 +137,7 @@ class Curiosity(SavesStateDict):
 
         obs, next_obs: scans of obs_dim ranges in [0, 1]; action: index. No learning happens.
         """
-        model_input = self._one_input
-        model_input[:-1] = torch.as_tensor(obs)
-        model_input[-1] = action / (self.model.n_actions - 1)  # action_feature(A_t)
-        pred = self.model.predict(model_input)
+        pred = self.model.predict(self.model.inputs(obs, action, out=self._one_input))
         return float(prediction_error(pred, torch.as_tensor(next_obs, dtype=torch.float32),
                                       self.config.error))
 
@@ -152,14 +165,9 @@ class Curiosity(SavesStateDict):
 
     def _fast_update(self, batch) -> float:
         """`update` on the fast backend: the same loss, its gradient by hand (fastnets)."""
-        layers = self.model.layers
-        activations = layers.activations(self.model.inputs(batch.obs, batch.action))
-        difference = activations[-1] - batch.next_obs
-        loss = difference.square().mean()
-        # d/dpred of mean((pred - next)^2) over all B * obs_dim numbers.
-        layers.backward(activations, difference.mul_(2.0 / difference.numel()))
-        self.optimizer.step()
-        return float(loss)
+        return float(fast_forward_model_update(self.model.layers, self.optimizer,
+                                               self.model.inputs(batch.obs, batch.action),
+                                               batch.next_obs))
 
     def state_dict(self) -> dict:
         """{"model": ForwardModel state_dict, "optimizer": Adam state} (copies), the same for
@@ -185,6 +193,26 @@ class Curiosity(SavesStateDict):
         fastnets.load_adam_state_dict(self.optimizer, state.get("optimizer"),
                                       f"{source} ['optimizer']")
         self.model.load_state_dict(model)
+
+
+def fast_forward_model_update(layers, optimizer, inputs: torch.Tensor,
+                              next_obs: torch.Tensor) -> torch.Tensor:
+    """One fast-backend Adam step on the mean squared error of the predicted next scans;
+    returns that loss [squared range units].
+
+    layers: a `fastnets.FlatMLP` with its `fastnets.Adam` (one run: inputs (B, obs_dim + 1),
+    next_obs (B, obs_dim), a 0-d loss), or a `fastnets.StackedMLP` with its
+    `fastnets.StackedAdam` (K runs: (K, B, ...) stacks, each run's loss (K,)).
+    """
+    activations = layers.activations(inputs)
+    difference = activations[-1] - next_obs
+    stacked = difference.dim() == 3
+    losses = difference.square().mean(dim=(1, 2)) if stacked else difference.square().mean()
+    # d/dpred of mean((pred - next)^2) over the B * obs_dim numbers of each run.
+    per_run = difference[0].numel() if stacked else difference.numel()
+    layers.backward(activations, difference.mul_(2.0 / per_run))
+    optimizer.step()
+    return losses
 
 
 def make_curiosity(config: CuriosityConfig, obs_dim: int = 200, seed: int = 0,

@@ -39,12 +39,12 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from explore_kit.learn.fast import flat_nets as fastnets
-from explore_kit.learn.agent import Batch
+from explore_kit.learn.agent import Batch, fast_q_update, td_target
 from explore_kit.config import TrainConfig, paper
-from explore_kit.learn.curiosity import action_feature, prediction_error
+from explore_kit.learn.curiosity import (fast_forward_model_update, forward_model_input,
+                                         prediction_error)
 from explore_kit.store.run_folder import RunFolder
 from explore_kit.learn.runtime import set_torch_for_small_nets
 from explore_kit.learn.train import (ALL_REWARDS, Run, _context, end_episode, _finish, _open_logs, _restore,
@@ -82,6 +82,7 @@ def _shared(config: TrainConfig, reward: str) -> dict:
               "agent.hidden_sizes": config.agent.hidden_sizes,
               "agent.batch_size": config.agent.batch_size,
               "agent.loss": config.agent.loss,
+              "agent.target": config.agent.target,
               "agent.gamma": config.agent.gamma}
     if stacks_curiosity(config, reward):
         shared.update({"curiosity.hidden_sizes": config.curiosity.hidden_sizes,
@@ -89,7 +90,7 @@ def _shared(config: TrainConfig, reward: str) -> dict:
     return shared
 
 
-POPULATION_PATH = {"agent.target": "double", "curiosity.relabel": False, "memory": 1}
+POPULATION_PATH = {"curiosity.relabel": False, "memory": 1}
 """The options a population does not implement: each must have this value (train() runs the
 others). Any reward, curiosity module and normalisation is fine."""
 
@@ -255,10 +256,10 @@ class Member:
 # --- the population -----------------------------------------------------------------------------
 
 
-def _sample_into(buffer, rng, batch_size: int, arrays: dict, row: int) -> None:
-    """ReplayBuffer.sample's draw (the same `rng.integers` call) copied into row `row` of the
-    stacked batch arrays instead of new ones."""
-    index = rng.integers(0, buffer.size, size=batch_size)
+def _sample_into(buffer, batch_size: int, arrays: dict, row: int) -> None:
+    """ReplayBuffer.sample's draw (`ReplayBuffer.draw`) copied into row `row` of the stacked
+    batch arrays instead of new ones."""
+    index = buffer.draw(batch_size)
     for name, stacked in arrays.items():
         np.take(getattr(buffer, name), index, axis=0, out=stacked[row])
 
@@ -298,6 +299,7 @@ class Population:
                       "next_obs": np.zeros((k, b, n), np.float32),
                       "done": np.zeros((k, b), np.float32)}
         self.gamma, self.loss = config.agent.gamma, config.agent.loss
+        self.target_kind = config.agent.target
 
     def tick(self) -> list[tuple[Member, dict]]:
         """One env step of every member, then one update; returns (member, row) of the
@@ -333,10 +335,11 @@ class Population:
             return r_int
         model = self.members[self.curious[0]].run.curiosity.model
         next_obs = np.stack([steps[i][1] for i in self.curious])
-        for row, i in enumerate(self.curious):  # as Curiosity.intrinsic_reward fills its input
-            self.fm_input[row, 0, :-1] = self.members[i].obs
-            self.fm_input[row, 0, -1] = steps[i][0] / (model.n_actions - 1)  # action_feature
-        pred = self.fm.predict(torch.from_numpy(self.fm_input))[:, 0]
+        obs = np.stack([self.members[i].obs for i in self.curious])[:, None]
+        action = np.array([steps[i][0] for i in self.curious])[:, None]
+        model_input = forward_model_input(obs, action, model.n_actions,  # as Curiosity's
+                                          out=torch.from_numpy(self.fm_input))
+        pred = self.fm.predict(model_input)[:, 0]
         error = self.members[self.curious[0]].config.curiosity.error
         for i, value in zip(self.curious, prediction_error(pred, torch.from_numpy(next_obs),
                                                            error).tolist()):
@@ -354,7 +357,7 @@ class Population:
             return
         batch_size = self.batch["obs"].shape[1]
         for row, member in enumerate(self.members):
-            _sample_into(member.run.buffer, member.run.rng, batch_size, self.batch, row)
+            _sample_into(member.run.buffer, batch_size, self.batch, row)
         batch = {name: torch.from_numpy(array) for name, array in self.batch.items()}
         for member, loss in zip(self.members, self._update_q(batch)):
             member.tally.losses_q.append(loss)
@@ -367,18 +370,10 @@ class Population:
 
     def _update_q(self, batch: dict) -> list[float]:
         """DDQNAgent._fast_update of every member at once; returns each one's TD loss."""
-        best_next = self.q.predict(batch["next_obs"]).argmax(dim=2, keepdim=True)
-        next_value = self.q_target.predict(batch["next_obs"]).gather(2, best_next).squeeze(2)
-        target = batch["reward"] + self.gamma * (1.0 - batch["done"]) * next_value  # Eq. 7
-        activations = self.q.activations(batch["obs"])
-        action = batch["action"].unsqueeze(2)
-        q = activations[-1].gather(2, action).squeeze(2)
-        losses = _td_losses(q, target, self.loss)
-        grad_q = fastnets.td_loss_grad(q, target, self.loss)
-        self.q.backward(activations, torch.zeros_like(activations[-1]).scatter_(
-            2, action, grad_q.unsqueeze(2)))
-        self.q_adam.step()
-        return losses.tolist()
+        target = td_target(self.target_kind, self.q, self.q_target, batch["reward"],
+                           batch["next_obs"], batch["done"], self.gamma)  # Eq. 7 or Eq. 6
+        return fast_q_update(self.q, self.q_adam, batch["obs"], batch["action"], target,
+                             self.loss).tolist()
 
     def _update_forward_models(self, batch: dict) -> list[float]:
         """Curiosity._fast_update of every curiosity member at once; returns their losses."""
@@ -387,20 +382,8 @@ class Population:
             index = torch.tensor(self.curious)
             obs, action, next_obs = obs[index], action[index], next_obs[index]
         n_actions = self.members[self.curious[0]].run.curiosity.model.n_actions
-        activations = self.fm.activations(torch.cat((obs, action_feature(action, n_actions)), dim=-1))
-        difference = activations[-1] - next_obs
-        losses = difference.square().mean(dim=(1, 2))
-        self.fm.backward(activations, difference.mul_(2.0 / difference[0].numel()))
-        self.fm_adam.step()
-        return losses.tolist()
-
-
-def _td_losses(q: torch.Tensor, target: torch.Tensor, loss: str) -> torch.Tensor:
-    """agent.td_loss of each run, (K,): the mean over B of each row, as F.huber_loss and
-    F.mse_loss take it."""
-    if loss == "huber":
-        return F.huber_loss(q, target, delta=1.0, reduction="none").mean(dim=1)
-    return F.mse_loss(q, target, reduction="none").mean(dim=1)
+        model_input = forward_model_input(obs, action, n_actions)
+        return fast_forward_model_update(self.fm, self.fm_adam, model_input, next_obs).tolist()
 
 
 # --- train ------------------------------------------------------------------------------------
@@ -414,8 +397,8 @@ def train_population(config: TrainConfig | None = None, map="map1", runs=(), pro
     runs: PopulationRun or tuples (reward, seed, out_dir[, config]); a run's config defaults
     to `config`. Runs may mix rewards (train.ALL_REWARDS), curiosity modules and scales and
     differ in anything but the settings of `_shared` (observation size, network sizes, batch
-    size, TD loss, gamma; the forward models' sizes and error) and must use backend "fast",
-    the Double DQN target, one scan and no relabelling; otherwise ValueError in one sentence
+    size, TD loss, gamma, TD target; the forward models' sizes and error) and must use
+    backend "fast", one scan and no relabelling; otherwise ValueError in one sentence
     before anything is trained.
     Each run folder is written exactly as `train(config, map, reward, seed, out_dir)` writes
     it. resume=True goes on from each folder's checkpoint (a folder already complete is left

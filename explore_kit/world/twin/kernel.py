@@ -1,0 +1,238 @@
+"""The twin's compiled step: K robots moved, scanned, checked and their explored cells marked
+in one @njit(cache=True) call (no fastmath: the same seed gives the same bits everywhere).
+
+Everything is float64 like the numpy originals it reproduces, except where those use float32
+(the scan's ranges, the coverage samples), which it follows operation by operation:
+* the LiDAR: explore_kit.world.lidar_grid.GridLidar.march, one beam at a time: the first
+  crossing of a vertical and of a horizontal grid line into a wall (the same thresholds
+  arrays, `_crossing_thresholds`), the same float64 expressions, the same float32 ranges;
+* the explored cells: explore_kit.world.coverage.CoverageGrid.update, its float32 samples
+  every half cell along each beam, pulled back onto the hit, floor to a cell, clipped;
+* the footprint: the body box (RobotSpec length x width, centred on the axle, 0.06 m ahead
+  of the reported centre of mass) against every wall cell near it (the one-cell frame around
+  the grid included): in collision when the gap between the two rectangles is at most the
+  contact margin (the distance at which pybullet's contact test fires, identified).
+Maps are concatenated: robot i uses map `robot_map[i]`; per-map scalars in `map_f`/`map_i`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from explore_kit.world.twin.motion import control_step
+
+# map_f columns (float64 per map)
+MF_OX, MF_OY, MF_RES, MF_RANGE_CELLS = range(4)
+# map_i columns (int64 per map)
+MI_ROWS, MI_COLS, MI_LINES0, MI_LINES1, MI_THR_OFF, MI_GRID_OFF, MI_NCROSS = range(7)
+
+
+@njit(cache=True)
+def _axis(a0, b0, da, db, line_stride, axis, size, range_cells):
+    """GridLidar._axis for one beam and one axis: (t0, step_t, b_first, step_b, base,
+    step_i) of its crossings k = 0, 1, ...: crossing k lies at t0 + step_t k along the beam
+    [cells], at b_first + step_b k across; t0 is inf if the beam crosses no line in range."""
+    up = da > 0
+    sign = 1.0 if up else -1.0
+    first = np.floor(a0) + (1.0 if up else 0.0)
+    ada = abs(da)
+    t0 = np.inf
+    if ada != 0.0:
+        t0 = (first - a0) * sign / ada
+        if not (t0 <= range_cells + 1.0):
+            t0 = np.inf
+    step_t = 1.0 / max(ada, 1.0 / (range_cells + 2.0))
+    b_first = b0 + (t0 if t0 < np.inf else 0.0) * db
+    base = (axis * 2 + (0 if up else 1)) * size + line_stride * first
+    return t0, step_t, b_first, step_t * db, base, line_stride * sign
+
+
+@njit(cache=True)
+def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, out_ranges, out_graze):
+    """The scan from (x, y, heading) on map m into out_ranges (float32 ranges / max range)
+    and out_graze (True: the beam's hit is a face's extension past a wall corner).
+
+    GridLidar.march's crossings and rules, visited in order along each beam (Amanatides-Woo)
+    so a beam stops at its first hit; a tie between a vertical and a horizontal crossing
+    goes to the vertical one, as there. Beam directions: the fan (cos_a, sin_a) rotated by
+    the heading."""
+    res = map_f[m, MF_RES]
+    range_cells = map_f[m, MF_RANGE_CELLS]
+    u0 = (x - map_f[m, MF_OX]) / res + 1.0
+    v0 = (y - map_f[m, MF_OY]) / res + 1.0
+    n_lines_cols = map_i[m, MI_LINES1]
+    size = map_i[m, MI_LINES0] * map_i[m, MI_LINES1]
+    last = size * 4 - 1
+    thr_off = map_i[m, MI_THR_OFF]
+    n_cross = map_i[m, MI_NCROSS]
+    ch = np.cos(heading)
+    sh = np.sin(heading)
+    for j in range(cos_a.shape[0]):
+        dx = cos_a[j] * ch - sin_a[j] * sh
+        dy = sin_a[j] * ch + cos_a[j] * sh
+        t0u, stu, bu, sbu, baseu, siu = _axis(u0, v0, dx, dy, 1.0, 0, size, range_cells)
+        t0v, stv, bv, sbv, basev, siv = _axis(v0, u0, dy, dx, float(n_lines_cols), 1, size,
+                                              range_cells)
+        ku = 0
+        kv = 0
+        best = np.inf
+        graze = False
+        while True:
+            tu = t0u + stu * ku if ku < n_cross else np.inf
+            tv = t0v + stv * kv if kv < n_cross else np.inf
+            if tu <= tv:
+                t = tu
+                if not (t < range_cells):
+                    break
+                k = float(ku)
+                b = bu + sbu * k
+                cell = np.floor(b)
+                idx = int(cell * n_lines_cols + baseu + siu * k)
+                ku += 1
+            else:
+                t = tv
+                if not (t < range_cells):
+                    break
+                k = float(kv)
+                b = bv + sbv * k
+                cell = np.floor(b)
+                idx = int(cell * 1.0 + basev + siv * k)
+                kv += 1
+            frac = b - cell
+            idx = 0 if idx < 0 else (last if idx > last else idx)
+            lo = low[thr_off + idx]
+            if frac <= lo or frac >= high[thr_off + idx]:
+                best = t
+                graze = lo < 1.5
+                break
+        out_graze[j] = graze
+        out_ranges[j] = np.float32(min(best, range_cells) / range_cells)
+
+
+@njit(cache=True)
+def footprint_hits(x, y, heading, m, map_f, map_i, grid, half_len, half_wid, axle, margin):
+    """True if the body box of a robot whose centre of mass is at (x, y, heading) comes
+    within `margin` [m] of a wall cell of map m (cells outside the grid count as wall)."""
+    res = map_f[m, MF_RES]
+    ox = map_f[m, MF_OX]
+    oy = map_f[m, MF_OY]
+    rows = map_i[m, MI_ROWS]
+    cols = map_i[m, MI_COLS]
+    off = map_i[m, MI_GRID_OFF]
+    c = np.cos(heading)
+    s = np.sin(heading)
+    bx = x + axle * c
+    by = y + axle * s
+    ex = half_len * abs(c) + half_wid * abs(s)
+    ey = half_len * abs(s) + half_wid * abs(c)
+    c0 = int(np.floor((bx - ex - margin - ox) / res)) - 1
+    c1 = int(np.floor((bx + ex + margin - ox) / res)) + 1
+    r0 = int(np.floor((by - ey - margin - oy) / res)) - 1  # rows counted up from the bottom
+    r1 = int(np.floor((by + ey + margin - oy) / res)) + 1
+    h = 0.5 * res
+    for ru in range(r0, r1 + 1):
+        for cc in range(c0, c1 + 1):
+            if 0 <= ru < rows and 0 <= cc < cols:
+                if not grid[off + (rows - 1 - ru) * cols + cc]:
+                    continue
+            elif ru < -1 or ru > rows or cc < -1 or cc > cols:
+                continue  # beyond the one-cell frame: nothing there
+            wx = ox + (cc + 0.5) * res
+            wy = oy + (ru + 0.5) * res
+            if _rect_gap(bx, by, c, s, half_len, half_wid, wx, wy, h) <= margin:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _rect_gap(bx, by, c, s, a, b, wx, wy, h):
+    """Gap [m] between the box (centre bx, by; axes c, s; half sides a, b) and the square
+    cell (centre wx, wy; half side h): 0 if they overlap (maps.OccupancyMap.body_gap)."""
+    dx = wx - bx
+    dy = wy - by
+    u = c * dx + s * dy
+    v = -s * dx + c * dy
+    ac = abs(c)
+    as_ = abs(s)
+    if (abs(u) < a + h * (ac + as_) and abs(v) < b + h * (ac + as_)
+            and abs(dx) < h + a * ac + b * as_ and abs(dy) < h + a * as_ + b * ac):
+        return 0.0
+    gap = np.inf
+    for sx in (-h, h):
+        for sy in (-h, h):
+            cu = c * (dx + sx) + s * (dy + sy)
+            cv = -s * (dx + sx) + c * (dy + sy)
+            g = np.hypot(max(abs(cu) - a, 0.0), max(abs(cv) - b, 0.0))
+            gap = min(gap, g)
+    for pa in (-a, a):
+        for pb in (-b, b):
+            px = bx + c * pa - s * pb
+            py = by + s * pa + c * pb
+            g = np.hypot(max(abs(px - wx) - h, 0.0), max(abs(py - wy) - h, 0.0))
+            gap = min(gap, g)
+    return gap
+
+
+@njit(cache=True)
+def mark_seen(x, y, heading, cos_a, sin_a, samples, ranges, max_range_m, m, map_f, map_i,
+              free, seen, seen_off, cells):
+    """CoverageGrid.update for one scan: mark the cells its samples fall in (the float32
+    samples every half cell, those past the hit pulled back onto it, floor, clipped into the
+    grid); returns how many free cells were newly seen. cells: int64 scratch (n_samples,)."""
+    res = map_f[m, MF_RES]
+    rows = map_i[m, MI_ROWS]
+    cols = map_i[m, MI_COLS]
+    goff = map_i[m, MI_GRID_OFF]
+    ch = np.cos(heading)
+    sh = np.sin(heading)
+    scale = np.float32(max_range_m / res)
+    u_base = np.float32((x - map_f[m, MF_OX]) / res)
+    v_base = np.float32((y - map_f[m, MF_OY]) / res)
+    n_samples = samples.shape[0]
+    new = 0
+    for j in range(cos_a.shape[0]):
+        dir_x = np.float32(cos_a[j] * ch - sin_a[j] * sh)
+        dir_y = np.float32(sin_a[j] * ch + cos_a[j] * sh)
+        reach_max = ranges[j] * scale
+        # Samples before the hit, then the hit itself once (every later sample is on it).
+        n = 0
+        while n < n_samples and samples[n] < reach_max:
+            n += 1
+        if n < n_samples:
+            n += 1
+        for q in range(n):
+            reach = min(samples[q], reach_max)
+            col = int(np.floor(u_base + dir_x * reach))
+            row = rows - 1 - int(np.floor(v_base + dir_y * reach))
+            if col < 0 or col >= cols or row < 0 or row >= rows:  # only a hit, by rounding
+                col = min(max(col, 0), cols - 1)
+                row = min(max(row, 0), rows - 1)
+            cell = row * cols + col
+            if not seen[seen_off + cell]:
+                seen[seen_off + cell] = True
+                new += free[goff + cell]
+    return new
+
+
+@njit(cache=True)
+def step_robots(states, actions, active, robot_map, seen_off, map_f, map_i, low, high, grid,
+                free, seen, n_seen, angles, cos_a, sin_a, samples, motion_par, wheel_speed,
+                dt, n_sub, max_range_m, half_len, half_wid, axle, margin, ranges, grazes,
+                collided):
+    """One env step of every active robot (action -1: no motion, as after a reset): motion
+    (`motion.control_step`), the footprint test, the scan (into ranges, grazes) and the
+    explored cells (seen, n_seen)."""
+    cells = np.empty(samples.shape[0], dtype=np.int64)
+    for i in range(states.shape[0]):
+        if not active[i]:
+            continue
+        s = states[i]
+        if actions[i] >= 0:
+            control_step(s, actions[i], wheel_speed, motion_par, dt, n_sub)
+        m = robot_map[i]
+        collided[i] = footprint_hits(s[0], s[1], s[2], m, map_f, map_i, grid, half_len,
+                                     half_wid, axle, margin)
+        cast(s[0], s[1], s[2], cos_a, sin_a, m, map_f, map_i, low, high, ranges[i], grazes[i])
+        n_seen[i] += mark_seen(s[0], s[1], s[2], cos_a, sin_a, samples, ranges[i],
+                               max_range_m, m, map_f, map_i, free, seen, seen_off[i], cells)

@@ -1,0 +1,137 @@
+"""The twin's motion: pybullet's diffbot as a planar rigid body driven by wheel friction.
+
+What pybullet does with the kit's robot (explore_kit/world/sim.py, assets/diffbot.urdf),
+measured from its trajectories (scripts/identify_twin.py):
+
+* The wheel motors (VELOCITY_CONTROL, 20 N m) hold the commanded wheel speed from the first
+  of the six 1/60 s substeps of a control period: the wheels never lag, the body does.
+* The body lags because the wheels slip: the friction force at each wheel's ground contact
+  (lateralFriction 1.0, about 2/3 of the weight on the two wheels, the caster frictionless) is
+  bounded, so a change of action takes several substeps to reach the new body velocity
+  (friction-saturated, not a linear lag). A pivot turns about the stopped wheel only once
+  the slip has died out.
+* The reported pose (World.pose) is the base's centre of mass, 0.06 m behind the axle.
+
+The twin steps, per substep of dt = control_period / substeps: the body velocity (world
+frame, at the base's centre of mass) and yaw rate receive the friction impulses of the two
+wheel contacts, each the impulse that would cancel that contact's slip, bounded in
+magnitude (a projected Gauss-Seidel over the two contacts, as Bullet's sequential impulse
+solver does), then the pose moves with the new velocity (semi-implicit Euler, as Bullet).
+
+What it leaves out: pitch and roll (the body rocks on its wheels and caster; its period-2
+chatter in the substeps is what keeps one step's motion varying by a few mm between steps
+that share their recent actions), the vertical motion (World.reset_robot puts the centre of
+mass, not the wheels, at z = 0, so the robot first rises out of the floor over about ten
+steps; the twin starts on the floor), load transfer onto the wheels when accelerating,
+the wheels' own inertia, and every force of a wall: at a contact the twin reports the
+collision and keeps moving, pybullet pushes the robot back (the episode ends there anyway).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# Parameter vector layout (float64): see IDENTIFIED for values.
+P_RADIUS, P_TRACK, P_AXLE, P_MASS_PER_INERTIA, P_GRIP, P_DAMP, P_ITERS = range(7)
+N_PARAMS = 7
+
+STATE_X, STATE_Y, STATE_TH, STATE_VX, STATE_VY, STATE_OM, STATE_WL, STATE_WR = range(8)
+N_STATE = 8
+"""A robot's state: x [m], y [m], heading [rad] (the base's centre of mass, as World.pose),
+vx, vy [m/s] (its velocity, world frame), yaw rate [rad/s], left and right wheel speeds
+[rad/s]."""
+
+
+@njit(cache=True)
+def substep(s, wl_cmd, wr_cmd, par, dt):
+    """Advance one robot's state `s` (float64 (8,), in place) by one physics substep `dt` [s]
+    under the wheel speed commands (wl_cmd, wr_cmd) [rad/s]."""
+    r = par[P_RADIUS]
+    half = 0.5 * par[P_TRACK]
+    d = par[P_AXLE]
+    k = par[P_MASS_PER_INERTIA]
+    limit = par[P_GRIP] * dt
+    damp = 1.0 - par[P_DAMP] * dt
+    iters = int(par[P_ITERS])
+    th = s[STATE_TH]
+    c = np.cos(th)
+    sn = np.sin(th)
+    # Body-frame velocity of the centre of mass, and yaw rate.
+    u = (c * s[STATE_VX] + sn * s[STATE_VY]) * damp
+    w = (-sn * s[STATE_VX] + c * s[STATE_VY]) * damp
+    om = s[STATE_OM] * damp
+    s[STATE_WL] = wl_cmd
+    s[STATE_WR] = wr_cmd
+    # Accumulated friction impulses per unit mass [m/s] at the two contacts (x ahead, y left).
+    px0 = 0.0
+    py0 = 0.0
+    px1 = 0.0
+    py1 = 0.0
+    for _ in range(iters):
+        for i in range(2):
+            cy = half if i == 0 else -half
+            rim = r * (wl_cmd if i == 0 else wr_cmd)
+            # Contact point velocity minus the rim's: the slip.
+            sx = u - om * cy - rim
+            sy = w + om * d
+            # Effective inverse mass (per unit mass) at the contact: I + k [-cy, d]^T [-cy, d].
+            a11 = 1.0 + k * cy * cy
+            a12 = -k * cy * d
+            a22 = 1.0 + k * d * d
+            det = a11 * a22 - a12 * a12
+            dqx = -(a22 * sx - a12 * sy) / det
+            dqy = -(-a12 * sx + a11 * sy) / det
+            ox = px0 if i == 0 else px1
+            oy = py0 if i == 0 else py1
+            nx = ox + dqx
+            ny = oy + dqy
+            mag = np.sqrt(nx * nx + ny * ny)
+            if mag > limit:
+                nx *= limit / mag
+                ny *= limit / mag
+            dqx = nx - ox
+            dqy = ny - oy
+            if i == 0:
+                px0 = nx
+                py0 = ny
+            else:
+                px1 = nx
+                py1 = ny
+            u += dqx
+            w += dqy
+            om += k * (d * dqy + cy * dqx * -1.0)
+    vx = c * u - sn * w
+    vy = sn * u + c * w
+    s[STATE_VX] = vx
+    s[STATE_VY] = vy
+    s[STATE_OM] = om
+    s[STATE_X] += vx * dt
+    s[STATE_Y] += vy * dt
+    s[STATE_TH] = th + om * dt
+
+
+@njit(cache=True)
+def wrap(a):
+    """An angle [rad] wrapped into [-pi, pi)."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@njit(cache=True)
+def control_step(s, action, wheel_speed, par, dt, n_sub):
+    """One control period: the action's wheel speeds (0 forward (v, v), 1 left (0, v),
+    2 right (v, 0)) held for `n_sub` substeps of `dt` [s]; heading wrapped at the end."""
+    wl = 0.0 if action == 1 else wheel_speed
+    wr = 0.0 if action == 2 else wheel_speed
+    for _ in range(n_sub):
+        substep(s, wl, wr, par, dt)
+    s[STATE_TH] = wrap(s[STATE_TH])
+
+
+@njit(cache=True)
+def step_many(states, actions, wheel_speed, par, dt, n_sub):
+    """A copy of `states` (n, 8) after one control period each under `actions` (n,)."""
+    out = states.copy()
+    for i in range(states.shape[0]):
+        control_step(out[i], actions[i], wheel_speed, par, dt, n_sub)
+    return out

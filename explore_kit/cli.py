@@ -1,10 +1,22 @@
-"""`explore-kit`: the kit's command line (train, evaluate, reproduce, compare, study, bench, demo)."""
+"""`explore-kit`: the kit's command line (train, evaluate, reproduce, compare, study, bench, demo).
+
+Each command imports what it runs when it runs (torch, Rerun and the experiments take seconds
+to import), so `explore-kit --help` and a mistyped argument answer at once.
+"""
 
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from dataclasses import replace
+
+import numpy as np
+
+from explore_kit import __version__
+from explore_kit.config import paper
+from explore_kit.config import quick as quick_preset
+from explore_kit.world.env import ExploreEnv
 
 
 def _cmd_bench(args) -> int:
@@ -16,10 +28,6 @@ def _cmd_bench(args) -> int:
 
 def _cmd_demo(args) -> int:
     """Drive the robot with random actions on a map and print what it explored."""
-    import numpy as np
-
-    from explore_kit.world.env import ExploreEnv
-
     env = ExploreEnv(args.map)
     rng = np.random.default_rng(args.seed)
     for episode in range(args.episodes):
@@ -36,8 +44,6 @@ def _cmd_demo(args) -> int:
 
 
 def _config(quick: bool, episodes: int | None = None):
-    from explore_kit.config import paper, quick as quick_preset
-
     config = quick_preset() if quick else paper()
     return config if episodes is None else replace(config, episodes=episodes)
 
@@ -46,15 +52,14 @@ def _check_recording_path(path):
     """Refuse a recording path that cannot be written, before any training starts."""
     if path is None:
         return None
-    from explore_kit.show.recording import check_recording_path
+    from explore_kit.show.recording import check_recording_path  # Rerun: seconds to import
 
     return check_recording_path(path)
 
 
 def _recorder(path, blueprint="default", **properties):
     """A Recorder for `path` whose properties say what made it (kit version and the rest)."""
-    from explore_kit import __version__
-    from explore_kit.show.recording import Recorder
+    from explore_kit.show.recording import Recorder  # Rerun: seconds to import
 
     return Recorder(path, properties={"kit_version": __version__, **properties},
                     blueprint=blueprint)
@@ -62,8 +67,6 @@ def _recorder(path, blueprint="default", **properties):
 
 def _resume_command(argv: list[str]) -> str:
     """The command line that resumes this call: the same arguments, --resume for --overwrite."""
-    import shlex
-
     words = [word for word in argv if word != "--overwrite"]
     return shlex.join(["explore-kit", *words, *([] if "--resume" in words else ["--resume"])])
 
@@ -151,7 +154,7 @@ def _cmd_reproduce(args) -> int:
                         overwrite=args.overwrite, resume=args.resume, recorder_factory=factory,
                         maps=args.maps, baselines=args.baselines,
                         resume_command=_resume_command(args.argv),
-                        backend=args.backend, address=args.address)
+                        executor=args.executor, address=args.address)
     print()
     print(summary_table(summary))
     wall = summary["wall_s"]
@@ -164,7 +167,8 @@ def _cmd_reproduce(args) -> int:
 
 def _cmd_compare(args) -> int:
     """Every policy from the same fixed starts of each map: table, CSV, JSON and figures."""
-    from explore_kit.evaluate.compare import compare, markdown
+    from explore_kit.evaluate.compare import markdown
+    from explore_kit.experiments.comparison import compare
 
     config = _config(args.quick).env
     result = compare(args.policies, args.maps, episodes=args.episodes, out_dir=args.out,
@@ -185,8 +189,6 @@ def _cmd_study(args) -> int:
     from explore_kit.experiments.study import (DEFAULT_SEEDS, QUICK_SEEDS, QUICK_SWEEP_SEEDS, QUICK_SWEEP_VALUES,
                         SWEEP_SEEDS, markdown, quick_config, study, study_config)
 
-    from explore_kit.config import paper
-
     if args.quick:
         config = quick_config()
     else:
@@ -198,7 +200,7 @@ def _cmd_study(args) -> int:
                    sweep_seeds=QUICK_SWEEP_SEEDS if args.quick else SWEEP_SEEDS,
                    sweep_values=QUICK_SWEEP_VALUES if args.quick else None,
                    maps=args.maps, baselines=args.baselines, jobs=args.jobs,
-                   overwrite=args.overwrite, backend=args.backend, address=args.address,
+                   overwrite=args.overwrite, executor=args.executor, address=args.address,
                    progress=True)
     print(markdown(result).split("\n## Every comparison")[0])
     print(f"\nwall time: {result['wall_s']['total']:.0f} s; results in {args.out} (study.md, "
@@ -266,8 +268,6 @@ def _names(text: str) -> list[str]:
 
 def _cmd_baseline(args) -> int:
     """A random policy's episode steps and explored area: the numbers in the maps' descriptions."""
-    import numpy as np
-
     from explore_kit.learn.train import random_policy_baseline
 
     config = _config(False)
@@ -293,6 +293,7 @@ def _cmd_snapshot(args) -> int:
 
 TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")  # reproduce.TEST_MAPS, without importing torch
 BASELINE_NAMES = ("random", "spin", "reflex", "wall", "frontier")  # reproduce.BASELINE_NAMES
+EXECUTORS = ("local", "ray")  # executors.EXECUTORS
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -349,11 +350,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--baselines", type=_names, default=list(BASELINE_NAMES),
                      help=f"baselines tested beside the learned policies, or 'none' "
                           f"(default: {','.join(BASELINE_NAMES)})")
-    rep.add_argument("--backend", choices=("local", "ray"), default="local",
+    rep.add_argument("--executor", "--backend", dest="executor", choices=EXECUTORS, default="local",
                      help="where the runs execute: a local process pool (default) or Ray "
-                          "(pip install -e '.[ray]')")
+                          "(pip install -e '.[ray]'); --backend is its old name")
     rep.add_argument("--address", metavar="ADDR",
-                     help="with --backend ray: a Ray cluster's head (host:port, ray://host:port "
+                     help="with --executor ray: a Ray cluster's head (host:port, ray://host:port "
                           "or auto); default: a Ray started on this machine")
     rep.set_defaults(func=_cmd_reproduce)
 
@@ -386,9 +387,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"test maps (default: {','.join(TEST_MAPS)})")
     stu.add_argument("--baselines", type=_names, default=["reflex", "frontier"],
                      help="baselines the arms are compared with (default: reflex,frontier)")
-    stu.add_argument("--backend", choices=("local", "ray"), default="local",
-                     help="where the runs execute: a local process pool (default) or Ray")
-    stu.add_argument("--address", metavar="ADDR", help="with --backend ray: a Ray cluster's head")
+    stu.add_argument("--executor", "--backend", dest="executor", choices=EXECUTORS, default="local",
+                     help="where the runs execute: a local process pool (default) or Ray; "
+                          "--backend is its old name")
+    stu.add_argument("--address", metavar="ADDR", help="with --executor ray: a Ray cluster's head")
     stu.set_defaults(func=_cmd_study)
 
     base = sub.add_parser("baseline", help="a random policy's episode steps and explored area")

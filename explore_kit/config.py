@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import asdict, dataclass, field, replace
 
 
@@ -220,11 +221,14 @@ QUICK_ENV_VAR = "EXPLORE_KIT_QUICK"
 
 def quick_mode() -> bool:
     """True when the environment variable EXPLORE_KIT_QUICK is 1 (tests, labs in a hurry)."""
-    import os
-
     return os.environ.get(QUICK_ENV_VAR, "0").strip().lower() in ("1", "true", "yes")
 
 
 def from_environment() -> TrainConfig:
     """`quick()` if EXPLORE_KIT_QUICK=1 is set, else `paper()`: what notebooks use."""
     return quick() if quick_mode() else paper()
+
+
+def default_jobs() -> int:
+    """Parallel processes: one per core this process may run on."""
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)

@@ -12,7 +12,7 @@ from dataclasses import replace
 import pytest
 
 from explore_kit import cli
-from explore_kit.experiments.executors import BackendError, check_backend, run_tasks
+from explore_kit.experiments.executors import ExecutorError as BackendError, check_executor as check_backend, run_tasks
 from explore_kit.experiments.reproduce import reproduce
 
 from test_reproduce import tiny
@@ -71,7 +71,7 @@ def _same_on_pool_and_ray(tmp_path, monkeypatch, call) -> dict:
 
 def test_two_runs_on_a_local_ray_equal_the_local_pool_byte_for_byte_but_wall_s(tmp_path, monkeypatch):
     files = _same_on_pool_and_ray(tmp_path, monkeypatch, lambda out, backend: reproduce(
-        out, backend=backend, seeds=(0,), config=tiny(), jobs=2, progress=False, maps=("map2",),
+        out, executor=backend, seeds=(0,), config=tiny(), jobs=2, progress=False, maps=("map2",),
         baselines=("spin",)))
     runs = {p.parts[0] for p in files if str(p).endswith("log.csv")}
     assert runs == {"curiosity_seed0", "extrinsic_seed0"} and len(files) > 20
@@ -81,7 +81,7 @@ def test_a_two_run_study_on_a_local_ray_equals_the_local_pool(tmp_path, monkeypa
     from explore_kit.experiments.study import quick_config, study
 
     files = _same_on_pool_and_ray(tmp_path, monkeypatch, lambda out, backend: study(
-        out, backend=backend, arms=("extrinsic",), seeds=(0, 1), maps=("map2",), jobs=2,
+        out, executor=backend, arms=("extrinsic",), seeds=(0, 1), maps=("map2",), jobs=2,
         config=replace(quick_config(), episodes=2), baselines=("spin",)))
     runs = {p.parts[1] for p in files if str(p).endswith("log.csv")}
     assert runs == {"extrinsic_seed0", "extrinsic_seed1"}

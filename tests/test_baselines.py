@@ -7,10 +7,11 @@ from explore_kit.evaluate.baselines import (BASELINES, FrontierPolicy, RandomPol
                                    make_baseline)
 from explore_kit.config import EnvConfig
 from explore_kit.world.env import ExploreEnv
-from explore_kit.evaluate.protocol import load_start_set, run_test_episode
-from explore_kit.evaluate.frontier import (FREE, OCCUPIED, UNKNOWN, ExplorationGrid, Footprint,
-                                  clearance_m, frontier_cells, nearest_goal_path, plan_to_frontier,
-                                  plan_to_point, plan_to_room, predict_poses)
+from explore_kit.world.episodes import run_test_episode
+from explore_kit.world.starts import load_start_set
+from explore_kit.evaluate.frontier import (clearance_m, frontier_cells, nearest_goal_path, plan_to_frontier,
+                                           plan_to_point, plan_to_room)
+from explore_kit.world.mapping import FREE, OCCUPIED, UNKNOWN, ExplorationGrid, Footprint, predict_poses
 from explore_kit.world.maps import OccupancyMap
 from explore_kit.world.sim import FORWARD, LEFT, RIGHT
 from conftest import square_room

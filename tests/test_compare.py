@@ -6,7 +6,8 @@ from dataclasses import replace
 import pytest
 
 from explore_kit.cli import main
-from explore_kit.evaluate.compare import compare, expand_policies, verdict
+from explore_kit.evaluate.compare import expand_policies, verdict
+from explore_kit.experiments.comparison import compare
 from explore_kit.config import EnvConfig, quick
 from explore_kit.learn.train import train
 

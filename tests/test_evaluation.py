@@ -8,8 +8,10 @@ import pytest
 
 from explore_kit.evaluate.baselines import SpinPolicy
 from explore_kit.config import EnvConfig
-from explore_kit.evaluate.protocol import (AHEAD_CLEAR_M, MILESTONES, START_SET_SEEDS, free_distance_m,
-                                    load_start_set, make_start_set, run_on_starts, start_set_path)
+from explore_kit.evaluate.protocol import run_on_starts
+from explore_kit.world.episodes import MILESTONES
+from explore_kit.world.starts import (AHEAD_CLEAR_M, START_SET_SEEDS, free_distance_m, load_start_set,
+                                      make_start_set, start_set_path)
 from explore_kit.world.maps import builtin_map_names, load_map, resolve_map_path
 
 

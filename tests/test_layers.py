@@ -10,12 +10,10 @@ import sys
 from pathlib import Path
 
 import grimp
-import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.xfail(reason="violations being fixed: compare/figures -> reproduce, world.stacking -> torch", strict=False)
 def test_import_linter_contracts_are_kept():
     lint_imports = Path(sys.executable).with_name("lint-imports")
     done = subprocess.run([str(lint_imports), "--no-cache"], cwd=ROOT, capture_output=True, text=True)
@@ -66,6 +64,5 @@ def import_cycles(package: str) -> list[list[str]]:
     return groups
 
 
-@pytest.mark.xfail(reason="compare -> figures -> reproduce -> compare, being fixed", strict=False)
 def test_no_import_cycle_among_explore_kit_modules():
     assert import_cycles("explore_kit") == []

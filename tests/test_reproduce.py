@@ -4,8 +4,10 @@ from dataclasses import replace
 import pytest
 
 from explore_kit.config import EnvConfig, quick
-from explore_kit.evaluate.protocol import load_results, load_start_set
-from explore_kit.experiments.reproduce import baseline_results_file, reproduce, run_dir, summary_table, selection_results_file
+from explore_kit.evaluate.protocol import load_results
+from explore_kit.experiments.reproduce import reproduce, summary_table
+from explore_kit.store.layout import baseline_results_file, run_dir, selection_results_file
+from explore_kit.world.starts import load_start_set
 
 
 def tiny(episodes=3):

@@ -10,7 +10,8 @@ import torch
 
 from explore_kit.learn.agent import DDQNAgent, ReplayBuffer, load_policy
 from explore_kit.config import AgentConfig, CuriosityConfig, paper, quick
-from explore_kit.world.stacking import StackedQPolicy, StudyEnv, load_q_policy
+from explore_kit.learn.policies import StackedQPolicy, load_q_policy
+from explore_kit.world.stacking import StudyEnv
 from explore_kit.learn.rewards import IntrinsicNormalizer, RunningMeanStd
 from explore_kit.learn.train import Learner, Run, beyond_paper, check_options, evaluate, train
 from test_run_folder import CtrlCAt  # the stand-in recorder that stops a run

@@ -47,8 +47,9 @@ def test_validation_keeps_the_best_greedy_policy_and_leaves_training_untouched(t
     """best.pt is the weights of the validation check with the most explored area,
     best_paper.pt those of the longest training episode; validating changes no log value."""
     from explore_kit.learn.agent import load_policy
-    from explore_kit.evaluate.baselines import QPolicy
-    from explore_kit.evaluate.protocol import load_start_set, run_on_starts
+    from explore_kit.learn.policies import QPolicy
+    from explore_kit.evaluate.protocol import run_on_starts
+    from explore_kit.world.starts import load_start_set
 
     config = replace(tiny(episodes=9), validation_every=3, validation_starts=2)
     train(config, reward="extrinsic", seed=1, out_dir=tmp_path / "val", progress=False)

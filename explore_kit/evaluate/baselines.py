@@ -1,6 +1,7 @@
 """Policies that do not learn: the yardsticks every learned explorer is measured against.
 
-Every policy here has the same interface as a loaded Q-network wrapped in `QPolicy`:
+Every policy here is a `explore_kit.world.episodes.Policy`, as is a loaded Q-network wrapped in
+`QPolicy` (`explore_kit.learn.policies`, also importable from here):
 
     policy.reset(seed)              # a new episode (seed: the policy's own randomness, if any)
     action = policy.act(obs, pose)  # obs: 200 ranges in [0, 1]; pose: odometry (x, y, heading)
@@ -25,37 +26,13 @@ import inspect
 import math
 
 import numpy as np
-import torch
 
 from explore_kit.config import EnvConfig, check_choice
-from explore_kit.evaluate.frontier import (UNKNOWN, ExplorationGrid, Footprint, frontier_cells, plan_to_frontier,
-                       plan_to_point, plan_to_room, predict_poses)
+from explore_kit.evaluate.frontier import frontier_cells, plan_to_frontier, plan_to_point, plan_to_room
+from explore_kit.learn.policies import QPolicy  # noqa: F401 (every testable policy, from one place)
+from explore_kit.world.episodes import Policy
+from explore_kit.world.mapping import UNKNOWN, ExplorationGrid, Footprint, predict_poses
 from explore_kit.world.sim import FORWARD, LEFT, RIGHT, beam_angles_rad, beam_endpoints
-
-
-class Policy:
-    """Scan and odometry pose in, action out. Subclasses override `act` (and `reset`)."""
-
-    name = "policy"
-
-    def reset(self, seed: int) -> None:
-        """Start a new episode; `seed` seeds the policy's own randomness, if it has any."""
-
-    def act(self, obs: np.ndarray, pose: tuple[float, float, float]) -> int:
-        """The action (0 forward, 1 left, 2 right) for this scan (ranges / max range) and pose
-        (x [m], y [m], heading [rad])."""
-        raise NotImplementedError
-
-
-class QPolicy(Policy):
-    """A Q-network acting greedily: argmax_a Q(s, a); the pose is not used."""
-
-    def __init__(self, net: torch.nn.Module, name: str = "q-network"):
-        self.net, self.name = net, name
-
-    @torch.inference_mode()
-    def act(self, obs, pose) -> int:
-        return int(self.net(torch.as_tensor(obs, dtype=torch.float32)).argmax())
 
 
 class RandomPolicy(Policy):

@@ -1,4 +1,4 @@
-"""`explore-kit compare`: every policy from the same fixed starts of each map, with intervals.
+"""Every policy from the same fixed starts of each map, with intervals (`explore-kit compare`).
 
 A policy is a baseline name (random, spin, reflex, wall, frontier), a saved Q-network (.pt),
 or a folder of training runs, which stands for the best policies of its runs grouped by
@@ -12,6 +12,9 @@ every other policy: the difference of mean explored area, paired by start pose, 
 interval, and "decided" only when that interval excludes 0; between two groups of runs also
 the probability of improvement over seeds. Beside every figure stands the map's bound:
 the area a robot of this size could see from the reachable free space (`reachable.py`).
+
+The report's tables are written by `write_tables`; its figures by
+`explore_kit.show.compare_figures`; the whole command by `explore_kit.experiments.comparison`.
 """
 
 from __future__ import annotations
@@ -22,9 +25,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
-from explore_kit.config import EnvConfig
-from explore_kit.evaluate.protocol import MILESTONES, load_start_set, map_slug, run_on_starts
+from explore_kit.config import EnvConfig, default_jobs
+from explore_kit.evaluate.baselines import BASELINES, make_baseline
+from explore_kit.evaluate.intervals import (decided, iqm, probability_of_improvement, stratified_bootstrap_ci,
+                                            two_way_difference_ci, two_way_mean_ci)
+from explore_kit.evaluate.protocol import run_on_starts
+from explore_kit.learn.policies import load_q_policy
+from explore_kit.learn.runtime import set_torch_for_small_nets
+from explore_kit.store.logs import format_row
+from explore_kit.world.episodes import MILESTONES
+from explore_kit.world.reachable import coverage_bound
+from explore_kit.world.starts import load_start_set
 
 CHUNK = 10
 """Starts per parallel task: small enough that a slow policy spreads over every core."""
@@ -52,8 +65,6 @@ class PolicySpec:
 def check_policy_file(path, config: EnvConfig) -> None:
     """ValueError in one sentence if `path` holds no Q-network of this env's sizes (one input
     per beam, 3 actions) with finite weights (`agent.load_policy` checks)."""
-    from explore_kit.world.stacking import load_q_policy
-
     load_q_policy(path, n_beams=config.n_beams)  # one scan, or k stacked (TrainConfig.memory)
 
 
@@ -77,8 +88,6 @@ def expand_policies(specs, config: EnvConfig | None = None, file_name: str = "be
     and `suffix` added to its label; a run folder or a .pt file becomes one spec.
     ValueError (one sentence) for an unknown name, a missing or mismatched file.
     """
-    from explore_kit.evaluate.baselines import BASELINES
-
     config = config if config is not None else EnvConfig()
     out: list[PolicySpec] = []
     for spec in specs:
@@ -115,9 +124,6 @@ def expand_policies(specs, config: EnvConfig | None = None, file_name: str = "be
 
 
 def _make_policy(spec: PolicySpec, file_index: int, config: EnvConfig):
-    from explore_kit.evaluate.baselines import make_baseline
-    from explore_kit.world.stacking import load_q_policy
-
     if spec.baseline is not None:
         return make_baseline(spec.baseline, config)
     return load_q_policy(spec.files[file_index], n_beams=config.n_beams, name=spec.label)
@@ -126,8 +132,6 @@ def _make_policy(spec: PolicySpec, file_index: int, config: EnvConfig):
 def _run_chunk(task):
     """One pool task: a policy (one seed of it) from a slice of a map's start set."""
     spec, file_index, map_name, first, n, config = task
-    from explore_kit.learn.runtime import set_torch_for_small_nets
-
     set_torch_for_small_nets()
     starts = load_start_set(map_name, "test", config)[first:first + n]
     results = run_on_starts(_make_policy(spec, file_index, config), map_name, starts, config,
@@ -155,8 +159,6 @@ def run_compare(policies: list[PolicySpec], maps, episodes: int, config: EnvConf
     Returns {(label, map): Outcome}. Work is split into tasks of CHUNK starts, run in `jobs`
     processes (default one per core); the episodes do not depend on the split.
     """
-    from explore_kit.experiments.reproduce import default_jobs
-
     config = config if config is not None else EnvConfig()
     for map_name in maps:
         available = len(load_start_set(map_name, "test", config))
@@ -175,8 +177,6 @@ def run_compare(policies: list[PolicySpec], maps, episodes: int, config: EnvConf
         pool = mp.get_context("spawn").Pool(min(jobs, len(tasks)))
         done = pool.imap_unordered(_run_chunk, tasks)
     if progress:
-        from tqdm.auto import tqdm
-
         done = tqdm(done, total=len(tasks), desc="compare", unit="task")
     try:
         for (spec, i, map_name, first, _, _), episodes_done in done:
@@ -208,8 +208,6 @@ def outcome(runs: list[list[tuple[dict, np.ndarray]]]) -> Outcome:
 
 def summary_row(label: str, map_name, outcome: Outcome, bound: dict) -> dict:
     """One row of compare.json: counts, means and intervals of one policy on one map."""
-    from explore_kit.evaluate.intervals import iqm, stratified_bootstrap_ci, two_way_mean_ci
-
     mean, low, high = two_way_mean_ci(outcome.explored_m2)
     runs, starts = outcome.explored_m2.shape
     row = {
@@ -230,8 +228,6 @@ def summary_row(label: str, map_name, outcome: Outcome, bound: dict) -> dict:
 
 def comparisons(outcomes: dict, policies: list[PolicySpec], map_name) -> list[dict]:
     """Each learned policy against every other policy on one map (see the module docstring)."""
-    from explore_kit.evaluate.intervals import decided, probability_of_improvement, two_way_difference_ci
-
     rows = []
     for i, first in enumerate(policies):
         for second in policies[i + 1:]:
@@ -258,8 +254,6 @@ def verdict(row: dict) -> str:
 
 def report(outcomes: dict, policies: list[PolicySpec], maps, config: EnvConfig | None = None) -> dict:
     """compare.json's content: rows per map and policy, the maps' bounds, the comparisons."""
-    from explore_kit.world.reachable import coverage_bound
-
     config = config if config is not None else EnvConfig()
     bounds = {str(m): coverage_bound(m, config) for m in maps}
     return {
@@ -307,16 +301,9 @@ def markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
-def write_report(out_dir, result: dict, outcomes: dict, policies: list[PolicySpec], maps) -> list[Path]:
-    """compare.md, compare.csv, compare.json and per map coverage_<map>.png and bars_<map>.png."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from explore_kit.show.figures import coverage_curves, explored_bars
-    from explore_kit.store.logs import format_row
-
+def write_tables(out_dir, result: dict) -> list[Path]:
+    """compare.json, compare.md and compare.csv of a report into `out_dir`; returns the paths.
+    (The figures beside them: `explore_kit.show.compare_figures`.)"""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "compare.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -327,29 +314,4 @@ def write_report(out_dir, result: dict, outcomes: dict, policies: list[PolicySpe
     csv = [",".join(columns)] + [format_row({c: r.get(c, float("nan")) for c in columns}, columns)
                                  for r in result["rows"]]
     (out / "compare.csv").write_text("\n".join(csv) + "\n")
-    paths = [out / "compare.json", out / "compare.md", out / "compare.csv"]
-    for info in result["maps"]:
-        m = info["map"]
-        curves = {p.label: outcomes[(p.label, m)].curves_m2.reshape(-1, outcomes[(p.label, m)].curves_m2.shape[-1])
-                  for p in policies}
-        figures = {f"coverage_{map_slug(m)}.png": coverage_curves(curves, info["visible_m2"],
-                                                                  title=f"explored area on {m}"),
-                   f"bars_{map_slug(m)}.png": explored_bars([r for r in result["rows"] if r["map"] == m],
-                                                            m, info["visible_m2"])}
-        for name, fig in figures.items():
-            fig.savefig(out / name, dpi=110)
-            plt.close(fig)
-            paths.append(out / name)
-    return paths
-
-
-def compare(policies, maps, episodes: int = 50, out_dir=None, config: EnvConfig | None = None,
-            jobs: int | None = None, progress: bool = True) -> dict:
-    """The whole command: expand, run, report; writes out_dir when given. Returns the report."""
-    config = config if config is not None else EnvConfig()
-    specs = expand_policies(policies, config)
-    outcomes = run_compare(specs, maps, episodes, config, jobs, progress)
-    result = report(outcomes, specs, maps, config)
-    if out_dir is not None:
-        write_report(out_dir, result, outcomes, specs, maps)
-    return result
+    return [out / "compare.json", out / "compare.md", out / "compare.csv"]

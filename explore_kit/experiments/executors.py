@@ -1,6 +1,8 @@
-"""Where a batch of independent runs executes: a process pool on this machine, or Ray.
+"""Where a batch of independent runs executes (the executor): a process pool here, or Ray.
 
-`run_tasks(tasks, fn, backend, address, jobs)` returns `[fn(t) for t in tasks]`, in order,
+(Not to be confused with `AgentConfig.backend`, torch or fast: how a network computes.)
+
+`run_tasks(tasks, fn, executor, address, jobs)` returns `[fn(t) for t in tasks]`, in order,
 run in parallel:
 
 - ``"local"`` (the default): a spawn process pool, one process per core (`jobs`), each task
@@ -19,7 +21,7 @@ deterministic per seed, so a run's logs and checkpoints are the same whichever w
 machine runs it; the tasks write their files themselves, so on a cluster the output folder
 must be a path that every node sees (a shared file system mounted at the same place).
 
-Bad input fails before any task starts, with one sentence (`BackendError`, a ValueError):
+Bad input fails before any task starts, with one sentence (`ExecutorError`, a ValueError):
 ``ray`` not installed, or an address where nothing answers.
 """
 
@@ -31,7 +33,11 @@ import os
 import socket
 from pathlib import Path
 
-BACKENDS = ("local", "ray")
+import explore_kit
+from explore_kit.config import default_jobs
+from explore_kit.world import maps
+
+EXECUTORS = ("local", "ray")
 INSTALL_RAY = 'pip install -e ".[ray]"'
 """How to install the ray extra into the kit's checkout (the Makefile's setup does it)."""
 RAY_OBJECT_STORE_BYTES = 80 * 1024 ** 2
@@ -40,25 +46,28 @@ PROBE_TIMEOUT_S = 5.0
 """How long to wait for a TCP answer from a Ray address before saying nothing answered."""
 
 
-class BackendError(ValueError):
-    """A backend that cannot run here: the message says how to install it or what was tried."""
+class ExecutorError(ValueError):
+    """An executor that cannot run here: the message says how to install it or what was tried."""
 
 
-def check_backend(backend: str = "local", address: str | None = None) -> None:
-    """Raise BackendError, before anything runs, if `backend` cannot run with `address`:
+def check_executor(executor: str = "local", address: str | None = None) -> None:
+    """Raise ExecutorError, before anything runs, if `executor` cannot run with `address`:
     an unknown name, an address without ray, ray not installed, or no answer at `address`."""
-    if backend not in BACKENDS:
-        raise BackendError(f"unknown backend '{backend}': choose one of {', '.join(BACKENDS)}.")
-    if backend == "local":
+    # The messages name --backend, the flag's first name, which still works beside --executor.
+    if executor not in EXECUTORS:
+        raise ExecutorError(f"unknown backend '{executor}' for --executor (or --backend): choose one of "
+                            f"{', '.join(EXECUTORS)}.")
+    if executor == "local":
         if address is not None:
-            raise BackendError("--address is the address of a Ray cluster: pass it with --backend ray.")
+            raise ExecutorError("--address is the address of a Ray cluster: pass it with --backend ray "
+                                "(or --executor ray).")
         return
     if address is not None and address != "auto":
         _host_port(address)  # its form first: a typo needs no Ray to be told
     try:
-        import ray  # noqa: F401
+        import ray  # noqa: F401 (optional and heavy: only when asked for)
     except ImportError:
-        raise BackendError(f"--backend ray needs Ray, which is not installed: install it with "
+        raise ExecutorError(f"--executor ray needs Ray, which is not installed: install it with "
                            f"{INSTALL_RAY} (or `make setup`) in the kit's checkout.") from None
     if address is not None and address != "auto":
         _probe(address)
@@ -68,7 +77,7 @@ def _host_port(address: str) -> tuple[str, int]:
     rest = address.split("://", 1)[1] if "://" in address else address
     host, sep, port = rest.rstrip("/").rpartition(":")
     if not sep or not host or not port.isdigit():
-        raise BackendError(f"--address '{address}' is not host:port (for example 127.0.0.1:6379, "
+        raise ExecutorError(f"--address '{address}' is not host:port (for example 127.0.0.1:6379, "
                            f"ray://head:10001 or auto).")
     return host.strip("[]"), int(port)
 
@@ -82,7 +91,7 @@ def _probe(address: str) -> None:
             pass
     except OSError as err:
         reason = "no answer" if isinstance(err, TimeoutError) else (err.strerror or str(err))
-        raise BackendError(f"--backend ray --address {address}: nothing answered a TCP connection "
+        raise ExecutorError(f"--executor ray --address {address}: nothing answered a TCP connection "
                            f"to {host}:{port} ({reason}, {PROBE_TIMEOUT_S:g} s timeout); start the "
                            f"cluster there with `ray start --head --port={port}`, or leave out "
                            f"--address for a Ray on this machine.") from None
@@ -91,9 +100,6 @@ def _probe(address: str) -> None:
 def code_fingerprint() -> str:
     """SHA-256 over the names and contents of explore_kit's .py files and map files, as this
     process imports them: equal fingerprints mean the same training code and maps."""
-    import explore_kit
-    from explore_kit.world import maps
-
     digest = hashlib.sha256()
     roots = [Path(explore_kit.__file__).parent, maps._maps_root()]
     for root in roots:
@@ -104,25 +110,18 @@ def code_fingerprint() -> str:
 
 
 def _worker_code() -> tuple[str, str]:
-    import explore_kit
-
     return code_fingerprint(), str(Path(explore_kit.__file__).resolve().parent)
 
 
-def default_jobs() -> int:
-    """Parallel processes: one per core this process may use."""
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
-
-
-def run_tasks(tasks, fn, backend: str = "local", address: str | None = None,
+def run_tasks(tasks, fn, executor: str = "local", address: str | None = None,
               jobs: int | None = None) -> list:
-    """[fn(task) for task in tasks], in order, run in parallel on `backend` (module docstring).
+    """[fn(task) for task in tasks], in order, run in parallel on `executor` (module docstring).
     `jobs`: processes (local) or the CPUs of a local Ray; default one per core. A task that
     raises stops the call with its exception."""
-    check_backend(backend, address)
+    check_executor(executor, address)
     tasks = list(tasks)
     jobs = jobs or default_jobs()
-    if backend == "ray":
+    if executor == "ray":
         return _run_ray(tasks, fn, address, jobs)
     if jobs == 1 or len(tasks) <= 1:
         return [fn(task) for task in tasks]
@@ -132,7 +131,7 @@ def run_tasks(tasks, fn, backend: str = "local", address: str | None = None,
 
 def _run_ray(tasks, fn, address, jobs) -> list:
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no usage report leaves this machine
-    import ray
+    import ray  # optional and heavy: only when asked for
 
     started = not ray.is_initialized()
     if started:
@@ -145,13 +144,13 @@ def _run_ray(tasks, fn, address, jobs) -> list:
                 ray.init(address=address, log_to_driver=False, configure_logging=False)
         except Exception as err:  # Ray's own errors differ between versions and address kinds
             where = f"the Ray cluster at {address}" if address else "a local Ray"
-            raise BackendError(f"--backend ray: could not start or reach {where} "
+            raise ExecutorError(f"--executor ray: could not start or reach {where} "
                                f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}).") from None
     try:
         ours, here = code_fingerprint(), str(Path(__file__).resolve().parent)
         theirs, there = ray.get(ray.remote(num_cpus=1)(_worker_code).remote())
         if theirs != ours:
-            raise BackendError(f"--backend ray: a Ray worker imports explore_kit from {there}, "
+            raise ExecutorError(f"--executor ray: a Ray worker imports explore_kit from {there}, "
                                f"whose sources differ from this one's ({here}): install the same "
                                f"commit on every node ({INSTALL_RAY}).")
         remote = ray.remote(num_cpus=1, max_retries=0)(fn)

@@ -18,28 +18,33 @@ an earlier call finished, so a cut run goes on with --resume.
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 
-from explore_kit.experiments.executors import check_backend, run_tasks
-from explore_kit.config import TrainConfig, paper
-from explore_kit.evaluate.protocol import load_start_set, map_slug, run_on_starts, save_results
+from explore_kit.config import TrainConfig, default_jobs, paper
+from explore_kit.evaluate.baselines import make_baseline
+from explore_kit.evaluate.compare import PolicySpec, markdown, outcome, report
+from explore_kit.evaluate.protocol import load_results, run_on_starts, save_results
+from explore_kit.experiments.executors import check_executor, run_tasks
+from explore_kit.learn.fast.population import PopulationRun, train_population
+from explore_kit.learn.policies import load_q_policy
+from explore_kit.learn.train import REWARDS, evaluate, random_policy_baseline
+from explore_kit.show.compare_figures import write_report
+from explore_kit.show.figures import save_all
+from explore_kit.store.layout import (SELECTION_FILES, baseline_results_file, results_file, run_dir,  # noqa: F401
+                                      selection_results_file)  # (run_dir, baseline_results_file: the notebooks')
 from explore_kit.store.logs import read_log
 from explore_kit.store.manifest import (cpu_platform, git_commit, invocation_command,  # noqa: F401
                                         package_versions, versions_differ)
-from explore_kit.store.run_folder import (BEST_FILE, BEST_PAPER_FILE, CONFIG_FILE, LOG_FILE, FolderLock, RunFolder,
-                         run_name)
-from explore_kit.learn.train import REWARDS, evaluate, random_policy_baseline
+from explore_kit.store.run_folder import BEST_FILE, CONFIG_FILE, LOG_FILE, FolderLock, RunFolder
+from explore_kit.world.starts import load_start_set
 
 TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")
 """Maps every policy is tested on; all test-only, nothing is tuned on them."""
 BASELINE_NAMES = ("random", "spin", "reflex", "wall", "frontier")
-SELECTION_FILES = {"validation": BEST_FILE, "paper": BEST_PAPER_FILE}
-"""Which file of a run holds the policy each selection rule picked."""
-TESTS_DIR, BASELINES_DIR, MADE_BY_FILE = "tests", "baselines", "made_by.json"
+MADE_BY_FILE = "made_by.json"
 RECORDED_EPISODES = 10
 """Map-2 test episodes per policy in test_map2.rrd (the first starts of the fixed set)."""
 
@@ -50,28 +55,6 @@ PAPER_NUMBERS = {
 }
 
 
-def run_dir(out_dir, reward: str, seed: int) -> Path:
-    """Folder of one training run inside a reproduction."""
-    return Path(out_dir) / run_name(reward, seed)
-
-
-def results_file(policy_file, map_name) -> Path:
-    """Where the test episodes of a run's policy file on a map go (.csv, curves in .npz):
-    run/best.pt on Map-2 -> run/tests/best_map2.csv."""
-    policy_file = Path(policy_file)
-    return policy_file.parent / TESTS_DIR / f"{policy_file.stem}_{map_slug(map_name)}.csv"
-
-
-def selection_results_file(folder, selection: str, map_name) -> Path:
-    """Where the test episodes of a run's policy picked by `selection` on a map go."""
-    return results_file(Path(folder) / SELECTION_FILES[selection], map_name)
-
-
-def baseline_results_file(out_dir, name: str, map_name) -> Path:
-    """Where the test episodes of a baseline on a map go."""
-    return Path(out_dir) / BASELINES_DIR / f"{name}_{map_slug(map_name)}.csv"
-
-
 def _done(path: Path) -> bool:
     return path.is_file() and path.with_suffix(".npz").is_file()
 
@@ -80,8 +63,6 @@ def evaluate_run(folder, config: TrainConfig, maps=TEST_MAPS, selections=tuple(S
     """Test the selected policies of a finished run (default both, best.pt and best_paper.pt)
     from every start of each map's fixed set (the first config.eval_episodes poses); files
     already written are kept."""
-    from explore_kit.world.stacking import load_q_policy
-
     for selection in selections:
         name = SELECTION_FILES[selection]
         policy = load_q_policy(Path(folder) / name, n_beams=config.env.n_beams, name=selection)
@@ -96,8 +77,6 @@ def evaluate_run(folder, config: TrainConfig, maps=TEST_MAPS, selections=tuple(S
 
 def evaluate_baseline(out_dir, name: str, map_name, config: TrainConfig) -> Path:
     """A baseline from every start of a map's fixed set, written to baselines/."""
-    from explore_kit.evaluate.baselines import make_baseline
-
     path = baseline_results_file(out_dir, name, map_name)
     if not _done(path):
         starts = load_start_set(map_name, "test", config.env)[: config.eval_episodes]
@@ -114,8 +93,6 @@ def train_and_test(config: TrainConfig, runs, progress, overwrite: bool, resume:
     (reward, seed, folder, config), a run's config defaulting to `config`. A complete run of
     the same config is kept, an unfinished one is resumed when asked; command is printed
     when a run is cut. Returns the run folders."""
-    from explore_kit.learn.fast.population import PopulationRun, train_population
-
     runs = [(run[0], run[1], Path(run[2]), run[3] if len(run) > 3 else config) for run in runs]
     todo = []
     for reward, seed, out, run_config in runs:
@@ -165,11 +142,6 @@ def _run_task(task) -> str:
     return train_and_test(*args) if kind == "population" else str(evaluate_baseline(*args))
 
 
-def default_jobs() -> int:
-    """Parallel processes: one per core."""
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
-
-
 DEFAULT_SEEDS = tuple(range(10))
 """Training seeds per reward: ten, so that intervals over seeds can decide something."""
 
@@ -178,7 +150,7 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
               jobs: int | None = None, progress: bool = True, overwrite: bool = False,
               resume: bool = False, recorder_factory=None, maps=TEST_MAPS,
               baselines=BASELINE_NAMES, resume_command: str | None = None,
-              backend: str = "local", address: str | None = None) -> dict:
+              executor: str = "local", address: str | None = None) -> dict:
     """Train both rewards for every seed on Map-1, test the selected policies and the
     baselines on every map in `maps` from its fixed start set.
 
@@ -186,10 +158,10 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
     `recorder_factory(path) -> Recorder`, if given, records the Map-2 test of the first
     seed's two policies side by side in out_dir/test_map2.rrd. The folder is locked while
     this runs (`run_folder.FolderLock`); resume_command is printed when a run is cut.
-    backend, address: where the runs execute (`backends.run_tasks`: a local process pool by
+    executor, address: where the runs execute (`executors.run_tasks`: a local process pool by
     default, or Ray); checked before anything runs.
     """
-    check_backend(backend, address)
+    check_executor(executor, address)
     config = config if config is not None else paper()
     out = Path(out_dir)
     if (out / "summary.json").exists() and not (overwrite or resume):
@@ -202,13 +174,13 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
         return _reproduce(out, seeds, config, jobs, progress, overwrite, resume,
                           recorder_factory, maps, baselines,
                           resume_command or f"reproduce(out_dir={str(out)!r}, resume=True)",
-                          backend, address)
+                          executor, address)
     finally:
         lock.release()
 
 
 def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, recorder_factory,
-               maps, baselines, resume_command, backend="local", address=None) -> dict:
+               maps, baselines, resume_command, executor="local", address=None) -> dict:
     start = time.perf_counter()
     commit = git_commit()  # the code that trains, read before anything runs
     jobs = jobs or default_jobs()
@@ -217,7 +189,7 @@ def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, reco
                               tuple(maps), commit, resume_command))
              for i, group in enumerate(populations(out, seeds, jobs))]
     tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
-    run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
+    run_tasks(tasks, _run_task, executor=executor, address=address, jobs=jobs)
     train_s = time.perf_counter() - start
 
     if recorder_factory is not None:
@@ -227,8 +199,6 @@ def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, reco
     summary["wall_s"] = {"train": train_s, "total": time.perf_counter() - start, "jobs": jobs}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "summary.md").write_text(summary_markdown(summary) + "\n")
-    from explore_kit.show.figures import save_all
-
     save_all(out)
     write_manifest(out, seeds, config, summary["wall_s"], commit)
     return summary
@@ -317,8 +287,6 @@ def kit_policies(out_dir, seeds, baselines=BASELINE_NAMES):
     """The policies of the kit's protocol, with the files reproduce tested them from: each
     baseline, and each reward's two selections over the seeds (labels 'curiosity' for
     validation, 'curiosity (paper pick)' for the longest episode)."""
-    from explore_kit.evaluate.compare import PolicySpec
-
     specs = [PolicySpec(name, baseline=name) for name in baselines]
     for selection, suffix in (("validation", ""), ("paper", " (paper pick)")):
         specs += [PolicySpec(reward + suffix, files=tuple(
@@ -330,9 +298,6 @@ def kit_policies(out_dir, seeds, baselines=BASELINE_NAMES):
 def kit_outcomes(out, seeds, maps=TEST_MAPS, baselines=BASELINE_NAMES):
     """(policies, {(label, map): compare.Outcome}) read from the test files reproduce wrote:
     what `compare.run_compare` would give for `kit_policies`, without running anything."""
-    from explore_kit.evaluate.compare import outcome
-    from explore_kit.evaluate.protocol import load_results
-
     def episodes(path):
         rows, curves = load_results(path)
         return list(zip(rows, curves))
@@ -350,8 +315,6 @@ def kit_outcomes(out, seeds, maps=TEST_MAPS, baselines=BASELINE_NAMES):
 def kit_report(out: Path, seeds, config: TrainConfig, maps=TEST_MAPS, baselines=BASELINE_NAMES) -> dict:
     """The kit's protocol from the test files reproduce wrote, through `compare.report`;
     writes compare.md/.csv/.json and the coverage and bar figures of every map into `out`."""
-    from explore_kit.evaluate.compare import report, write_report
-
     specs, outcomes = kit_outcomes(out, seeds, maps, baselines)
     result = report(outcomes, specs, maps, config.env)
     write_report(out, result, outcomes, specs, maps)
@@ -360,8 +323,6 @@ def kit_report(out: Path, seeds, config: TrainConfig, maps=TEST_MAPS, baselines=
 
 def summary_markdown(summary: dict) -> str:
     """summary.md: the paper's protocol, then the kit's (compare.md's tables)."""
-    from explore_kit.evaluate.compare import markdown
-
     parts = ["## The paper's protocol", "",
              "Best policy = the weights of the longest training episode; measure = episode steps; "
              f"{summary['eval_episodes']} fixed Map-2 starts per policy; mean ± std over seeds.", "",

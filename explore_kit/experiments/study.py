@@ -33,7 +33,7 @@ The protocol:
 The sweep's runs, and then the study's, are dealt into `jobs` populations (one per core:
 `reproduce.train_and_test`, `population.train_population`; every arm can share one, each run's
 folder byte for byte what `train` alone writes). Populations and baselines go through
-`backends.run_tasks`, so `--backend ray` spreads them over a cluster (`--jobs` as its CPUs).
+`executors.run_tasks`, so `--executor ray` spreads them over a cluster (`--jobs` as its CPUs).
 `quick_config()` and `QUICK_*` make `--quick` a smoke test of every arm in a few episodes.
 """
 
@@ -44,10 +44,22 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
 
-from explore_kit.experiments.executors import check_backend, run_tasks
-from explore_kit.config import TrainConfig, check_choice, paper
+from explore_kit.config import TrainConfig, check_choice, default_jobs, paper, quick
+from explore_kit.evaluate.compare import PolicySpec, outcome
+from explore_kit.evaluate.compare import markdown as compare_markdown
+from explore_kit.evaluate.compare import report as compare_report
+from explore_kit.evaluate.protocol import load_results
+from explore_kit.experiments.executors import check_executor, run_tasks
+from explore_kit.experiments.reproduce import TEST_MAPS, deal, evaluate_baseline, train_and_test
+from explore_kit.show.compare_figures import write_report
+from explore_kit.store.layout import baseline_results_file, results_file
+from explore_kit.store.logs import format_row, read_log
+from explore_kit.store.manifest import git_commit, invocation_command, package_versions
+from explore_kit.store.run_folder import BEST_FILE, VALIDATION_FILE, FolderLock
 
 # --- the arms ---------------------------------------------------------------------------------
 
@@ -114,8 +126,6 @@ def study_config() -> TrainConfig:
 
 def quick_config() -> TrainConfig:
     """--quick: every arm for a few short episodes (a smoke test; its numbers mean nothing)."""
-    from explore_kit.config import quick
-
     base = quick()
     return replace(base, episodes=4, eval_episodes=2, validation_every=2, validation_starts=2,
                    env=replace(base.env, max_steps=60),
@@ -147,8 +157,6 @@ def run_dir(out, arm: str, seed: int) -> Path:
 def _run_task(task):
     """("population", args): `reproduce.train_and_test(*args)`, training runs as one
     population then testing them; ("baseline", args): `reproduce.evaluate_baseline(*args)`."""
-    from explore_kit.experiments.reproduce import evaluate_baseline, train_and_test
-
     kind, args = task
     return train_and_test(*args) if kind == "population" else str(evaluate_baseline(*args))
 
@@ -158,8 +166,6 @@ def population_tasks(runs, config: TrainConfig, jobs: int, overwrite: bool, maps
     """The study's runs, (reward, seed, folder, config) ordered by arm, dealt into `jobs`
     population tasks; with maps, each run's best.pt is tested after training (the study
     compares best.pt), without, nothing is (the sweep)."""
-    from explore_kit.experiments.reproduce import deal
-
     command = "the same explore-kit study call"
     return [("population", (config, group, i if progress else False, overwrite, True, tuple(maps),
                             commit, command, ("validation",)))
@@ -169,9 +175,6 @@ def population_tasks(runs, config: TrainConfig, jobs: int, overwrite: bool, maps
 def validation_score(folder, config: TrainConfig) -> tuple[float, int]:
     """(mean explored m² of the checks after epsilon decayed, how many) of a sweep run; its
     last check alone if none came after the decay."""
-    from explore_kit.store.logs import read_log
-    from explore_kit.store.run_folder import VALIDATION_FILE
-
     rows = read_log(Path(folder) / VALIDATION_FILE)
     if not rows:
         raise ValueError(f"Sweep run '{folder}' has no validation check: train it for at least "
@@ -185,7 +188,7 @@ def validation_score(folder, config: TrainConfig) -> tuple[float, int]:
 
 def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: TrainConfig | None = None,
           sweep_seeds=SWEEP_SEEDS, sweep_values: int | None = None, maps=None, baselines=BASELINES,
-          jobs: int | None = None, overwrite: bool = False, backend: str = "local",
+          jobs: int | None = None, overwrite: bool = False, executor: str = "local",
           address: str | None = None, progress: bool = False) -> dict:
     """Sweep, train, test and report every arm (module docstring); returns study.json's content.
 
@@ -194,10 +197,7 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
     per core); progress: one bar per population. Finished runs are kept, so a cut study goes on
     where it stopped when called again (overwrite=True starts every run anew).
     """
-    from explore_kit.experiments.reproduce import TEST_MAPS, default_jobs
-    from explore_kit.store.manifest import git_commit, invocation_command, package_versions
-
-    check_backend(backend, address)
+    check_executor(executor, address)
     arms = check_arms(arms)
     config = config if config is not None else study_config()
     maps = tuple(maps if maps is not None else TEST_MAPS)
@@ -206,21 +206,19 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
         raise ValueError("The study needs at least 2 seeds per arm for intervals over seeds.")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    from explore_kit.store.run_folder import FolderLock
-
     lock = FolderLock(out)
     lock.acquire("explore-kit study")
     try:
         start = time.perf_counter()
         commit = git_commit()
         chosen, sweep_rows = _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite,
-                                    backend, address, progress)
+                                    executor, address, progress)
         sweep_s = time.perf_counter() - start
         runs = [(ARMS[arm].reward, seed, run_dir(out, arm, seed), ARMS[arm].config(config, chosen.get(arm)))
                 for arm in arms for seed in seeds]
         tasks = population_tasks(runs, config, jobs, overwrite, maps, commit, progress)
         tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
-        run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
+        run_tasks(tasks, _run_task, executor=executor, address=address, jobs=jobs)
         runs_s = time.perf_counter() - start - sweep_s
         result = report(out, arms, seeds, config, maps, baselines)
         result.update(chosen_scales=chosen, sweep=sweep_rows, seeds=list(seeds),
@@ -238,18 +236,15 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
         lock.release()
 
 
-def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, backend, address,
+def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, executor, address,
            progress=False):
     """Train every sweep run, score each on Map-1's validation starts; ({arm: value}, rows)."""
-    from explore_kit.store.logs import format_row
-    from explore_kit.store.manifest import git_commit
-
     plan = [(arm, value, seed) for arm in arms if ARMS[arm].scale_field
             for value in ARMS[arm].sweep[:sweep_values] for seed in sweep_seeds]
     runs = [(ARMS[arm].reward, seed, sweep_dir(out, arm, value, seed), ARMS[arm].config(config, value))
             for arm, value, seed in plan]
     tasks = population_tasks(runs, config, jobs, overwrite, (), git_commit(), progress)
-    run_tasks(tasks, _run_task, backend=backend, address=address, jobs=jobs)
+    run_tasks(tasks, _run_task, executor=executor, address=address, jobs=jobs)
     rows = []
     for arm, value, seed in plan:
         score, checks = validation_score(sweep_dir(out, arm, value, seed), config)
@@ -275,11 +270,6 @@ def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, backen
 def study_outcomes(out, arms, seeds, maps, baselines):
     """(policies, {(label, map): compare.Outcome}) from the test files the runs wrote; arms
     first (extrinsic last of them, so every comparison reads 'arm - extrinsic'), then baselines."""
-    from explore_kit.evaluate.compare import PolicySpec, outcome
-    from explore_kit.evaluate.protocol import load_results
-    from explore_kit.experiments.reproduce import baseline_results_file, results_file
-    from explore_kit.store.run_folder import BEST_FILE
-
     ordered = [a for a in arms if a != "extrinsic"] + ["extrinsic"]
     specs = [PolicySpec(arm, files=tuple(str(run_dir(out, arm, s) / BEST_FILE) for s in seeds))
              for arm in ordered]
@@ -296,9 +286,6 @@ def study_outcomes(out, arms, seeds, maps, baselines):
 def report(out, arms, seeds, config: TrainConfig, maps, baselines) -> dict:
     """compare.report of every arm and baseline, written as reproduce writes it, and the
     study's table: {"compare": ..., "table": [{map, arm, iqm..., poi_over_<x>...}]}."""
-    from explore_kit.evaluate.compare import report as compare_report
-    from explore_kit.evaluate.compare import write_report
-
     specs, outcomes = study_outcomes(out, arms, seeds, maps, baselines)
     result = compare_report(outcomes, specs, maps, config.env)
     write_report(out, result, outcomes, specs, maps)
@@ -327,11 +314,7 @@ def report(out, arms, seeds, config: TrainConfig, maps, baselines) -> dict:
 
 def _figure(out, table, maps, arms, result) -> Path:
     """study_iqm.png: per map, each arm's IQM with its interval, the baselines as lines."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    matplotlib.use("Agg")  # a file only, no window
     fig, axes = plt.subplots(1, len(maps), figsize=(4.2 * len(maps), 3.6), squeeze=False)
     for ax, map_name in zip(axes[0], maps):
         lines = [t for t in table if t["map"] == str(map_name)]
@@ -361,8 +344,6 @@ def _interval(value) -> str:
 
 def markdown(result: dict) -> str:
     """study.md: the chosen scales, the study's table per map, then compare.md's tables."""
-    from explore_kit.evaluate.compare import markdown as compare_markdown
-
     parts = ["## Chosen scales (Map-1 validation starts, after epsilon decayed)", "",
              "| arm | field | chosen | swept: mean validation explored m² |", "|---|---|---|---|"]
     for arm, value in result["chosen_scales"].items():

@@ -14,6 +14,10 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from explore_kit.evaluate.intervals import mean_ci
+from explore_kit.store.layout import selection_results_file
+from explore_kit.store.logs import read_log
+from explore_kit.store.run_folder import LOG_FILE, run_name, run_seed
 from explore_kit.world.maps import OccupancyMap, load_map
 
 # The paper's colours: blue for curiosity, orange for extrinsic.
@@ -189,10 +193,6 @@ def fig7(test_rows_by_reward: dict):
 
 def load_reproduction(out_dir) -> tuple[dict, dict]:
     """(training logs, test logs) by reward, each a list over seeds, from a reproduce folder."""
-    from explore_kit.store.logs import read_log
-    from explore_kit.experiments.reproduce import selection_results_file
-    from explore_kit.store.run_folder import LOG_FILE, run_name, run_seed
-
     out = Path(out_dir)
     train_runs, test_runs = {}, {}
     for reward in ("curiosity", "extrinsic"):
@@ -251,8 +251,6 @@ def coverage_curves(curves_by_policy: dict, bound_m2: float | None = None, title
     A value may instead be a precomputed (mean, low, high) triple of (steps + 1,) arrays.
     `bound_m2` draws the coverage bound as a dashed line. Returns the Figure.
     """
-    from explore_kit.evaluate.intervals import mean_ci
-
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 3.8))
     for i, (policy, curves) in enumerate(curves_by_policy.items()):

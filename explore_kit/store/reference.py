@@ -18,6 +18,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from explore_kit.store.run_folder import BEST_FILE, run_name
+
 RESULTS_ENV_VAR = "EXPLORE_KIT_RESULTS"
 """Environment variable: a reproduce folder to use instead of the checkout's results/."""
 
@@ -41,8 +43,6 @@ def has_reference() -> bool:
 def run_folder(reward: str, seed: int = 0) -> Path:
     """RESULTS_DIR/<reward>_seed<seed>: log.csv, validation.csv, best.pt, best_paper.pt, last.pt
     and tests/ of one reference run."""
-    from explore_kit.store.run_folder import run_name
-
     return RESULTS_DIR / run_name(reward, seed)
 
 
@@ -50,8 +50,6 @@ def policy_path(reward: str = "curiosity", seed: int = 0) -> Path:
     """The validation-selected policy of a reference run (`best.pt`): the greedy policy that
     explored the most area on Map-1's validation starts. The paper's pick, the weights of the
     longest training episode, is `best_paper.pt` in the same folder."""
-    from explore_kit.store.run_folder import BEST_FILE
-
     path = run_folder(reward, seed) / BEST_FILE
     if not path.is_file():
         raise FileNotFoundError(

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from explore_kit.config import from_dict
 from explore_kit.store.logs import CsvLog, truncate_log
 
 LOG_FILE, VALIDATION_FILE, CONFIG_FILE = "log.csv", "validation.csv", "config.json"
@@ -155,7 +156,7 @@ class FolderLock:
 def _try_lock(handle, path: Path) -> bool:
     """True if this process now holds the lock on `handle`'s file."""
     try:
-        import fcntl
+        import fcntl  # POSIX only: imported here so that the kit loads where it is missing
     except ImportError:  # no flock: trust a pid that is still alive
         handle.seek(0)
         text = handle.read().split()
@@ -293,8 +294,6 @@ class RunFolder:
                              f"again.") from None
         context = {key: saved.get(key) for key in ("map", "reward", "seed", "config")}
         try:  # a config stored before a field was added reads with that field's default
-            from explore_kit.config import from_dict
-
             context["config"] = json.loads(json.dumps(from_dict(context["config"]).to_dict()))
         except (ValueError, TypeError, AttributeError):
             pass  # unknown fields: compared as stored, so the refusal names them

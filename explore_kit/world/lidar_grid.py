@@ -35,8 +35,11 @@ import statistics
 import time
 
 import numpy as np
+import pybullet as p
 
-from explore_kit.world.maps import OccupancyMap, merge_into_rectangles
+from explore_kit.config import EnvConfig
+from explore_kit.world.maps import OccupancyMap, load_map, merge_into_rectangles
+from explore_kit.world.sim import World, beam_endpoints
 
 _MARGIN = 1e-4
 """Bullet's edge tolerance of a ray-triangle hit, as a fraction of the face's length: a wall
@@ -219,10 +222,6 @@ def scan_like_pybullet(world, lidar: GridLidar, pose=None) -> np.ndarray:
     world: a `sim.World` on the same map; lidar: a GridLidar of its map, beams and range;
     pose: (x [m], y [m], heading [rad]), None for the robot's. float32 ranges / max range.
     """
-    import pybullet as p
-
-    from explore_kit.world.sim import beam_endpoints
-
     pose = world.pose() if pose is None else pose
     ranges, grazes = lidar.march(pose)
     if grazes.any():
@@ -250,10 +249,6 @@ def measure_grid_vs_pybullet(map_name: str = "map2", rounds: int = 9,
     over rounds, "grid_us", "pybullet_us": median µs per scan, "rounds", "scans_per_round",
     "map"}. Each ratio compares two neighbouring rounds, so a busy machine moves both.
     """
-    from explore_kit.config import EnvConfig
-    from explore_kit.world.maps import load_map
-    from explore_kit.world.sim import World
-
     occ = load_map(map_name)
     config = EnvConfig()
     world = World(occ, config)

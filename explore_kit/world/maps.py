@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from PIL import Image
 
 FREE_CHAR = "."
 WALL_CHAR = "#"
@@ -441,8 +442,6 @@ def _load_ascii(path: Path, spec: dict) -> OccupancyMap:
 
 def _load_ros(path: Path, spec: dict) -> OccupancyMap:
     """ROS map_server format: a PGM/PNG image and thresholds; unknown cells become walls."""
-    from PIL import Image
-
     image_path = path.parent / str(spec["image"])
     if not image_path.is_file():
         raise FileNotFoundError(f"Map file '{path}' names image '{image_path}', which does not exist.")

@@ -48,7 +48,8 @@ import numpy as np
 
 from explore_kit.config import EnvConfig
 from explore_kit.world.maps import OccupancyMap, grid_to_cell, load_map, world_to_cell
-from explore_kit.world.sim import beam_endpoints
+from explore_kit.world.sim import beam_endpoints, read_robot_spec, robot_urdf_path
+from explore_kit.world.starts import load_start_set, map_fingerprint
 
 LATTICE_M = 0.05
 """Side of the sub-cells on which the robot's clearance is measured [m]."""
@@ -72,8 +73,6 @@ def robot_radii_m(config: EnvConfig | None = None) -> dict:
     needed to take any heading on the spot; pivot_swept_m: the disc around one wheel that a
     full pivot turn sweeps (0.42 m).
     """
-    from explore_kit.world.sim import read_robot_spec, robot_urdf_path
-
     config = config if config is not None else EnvConfig()
     spec = read_robot_spec(robot_urdf_path(config.robot_urdf))
     half_l, half_w = spec.body_length_m / 2, spec.body_width_m / 2
@@ -172,8 +171,6 @@ def reach_lattice(occ_map: OccupancyMap, starts, lattice_m: float = LATTICE_M):
 
     Cached in-process by the map's fingerprint and the starts (a few maps' worth).
     """
-    from explore_kit.evaluate.protocol import map_fingerprint
-
     points = np.ascontiguousarray(np.atleast_2d(np.asarray(starts, dtype=np.float64))[:, :2])
     key = (map_fingerprint(occ_map), points.tobytes(), float(lattice_m))
     if key not in _REACH_CACHE:
@@ -435,8 +432,6 @@ def coverage_bound(map_name, config: EnvConfig | None = None) -> dict:
 
 @functools.lru_cache(maxsize=None)
 def _bound_cached(map_name: str, config: EnvConfig) -> dict:
-    from explore_kit.evaluate.protocol import load_start_set
-
     occ_map = load_map(map_name)
     starts = load_start_set(map_name, "test", config)
     radii = robot_radii_m(config)

@@ -7,18 +7,15 @@ episode the first scan fills every slot.
 - `StudyEnv`: an `ExploreEnv` whose observation is that stack, and which also measures the
   explored area [m²] each step gained (`gain_m2`, the coverage reward of `explore_kit.learn.rewards`).
   Training uses it only for runs that need it; the paper's runs use `ExploreEnv` itself.
-- `StackedQPolicy`: a saved k-scan Q-network as a `baselines.Policy`, stacking the scans of
-  the test episode itself, so evaluation, compare and reproduce test it like any policy.
-- `load_q_policy`: a saved Q-network of any memory as a Policy (k read from its input size).
+
+A k-scan Q-network acts as a Policy through `explore_kit.learn.policies.StackedQPolicy`.
 """
 
 from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-import torch
 
-from explore_kit.evaluate.baselines import Policy, QPolicy
 from explore_kit.world.env import ExploreEnv
 
 
@@ -57,49 +54,3 @@ class StudyEnv(ExploreEnv):
         self.gain_m2 = info["coverage_m2"] - self._area_m2
         self._area_m2 = info["coverage_m2"]
         return self._stack.copy(), reward, terminated, truncated, info
-
-
-class StackedQPolicy(Policy):
-    """A Q-network of n_inputs = k x n_beams acting greedily on the last k scans it was given."""
-
-    def __init__(self, net: torch.nn.Module, n_beams: int, name: str = "q-network"):
-        if net.n_inputs % n_beams:
-            raise ValueError(f"A Q-network of {net.n_inputs} inputs does not see whole "
-                             f"{n_beams}-beam scans.")
-        self.net, self.n_beams, self.name = net, int(n_beams), name
-        self.memory = net.n_inputs // n_beams
-        self._stack = None
-
-    def reset(self, seed: int) -> None:
-        self._stack = None
-
-    @torch.inference_mode()
-    def act(self, obs, pose) -> int:
-        obs = np.asarray(obs, dtype=np.float32)
-        if self._stack is None:
-            self._stack = np.tile(obs, self.memory)
-        else:
-            self._stack[:-self.n_beams] = self._stack[self.n_beams:]
-            self._stack[-self.n_beams:] = obs
-        return int(self.net(torch.from_numpy(self._stack)).argmax())
-
-
-def q_policy(net: torch.nn.Module, n_beams: int, name: str = "q-network") -> Policy:
-    """`QPolicy(net)` for a one-scan net (the paper's), a `StackedQPolicy` for a k-scan one."""
-    if net.n_inputs == n_beams:
-        return QPolicy(net, name=name)
-    return StackedQPolicy(net, n_beams, name=name)
-
-
-def load_q_policy(path, n_beams: int = 200, name: str = "q-network") -> Policy:
-    """The Q-network saved in `path` as a Policy, for a run of any memory length.
-
-    FileNotFoundError or ValueError in one sentence (`agent.load_policy`'s) if the file is
-    missing or holds no Q-network whose inputs are a whole number of n_beams-range scans.
-    """
-    from explore_kit.learn.agent import load_policy
-
-    net = load_policy(path, n_inputs=None)
-    if net.n_inputs % n_beams:
-        load_policy(path, n_inputs=n_beams)  # raises load_policy's sentence about the inputs
-    return q_policy(net, n_beams, name)

@@ -29,28 +29,26 @@ Keys (figures per second are env steps per second unless said otherwise):
   over blocks of episodes. Early episodes are short (epsilon near 1), so this share of the
   first episodes is an upper bound on a whole run's.
 
-A measure whose module is missing reads null, with the reason in `notes` and printed.
+A measure whose module is missing reads null, with the reason in `notes` and printed. The
+measures live by what they time: `bench_sim` (env, engine, map build), `bench_training` (ours
+against SB3, fast against torch, checkpoints), `bench_evaluation` (Rerun's overhead, the frontier
+explorer); this module runs them all and reports.
 """
 
 from __future__ import annotations
 
 import importlib
 import json
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
-from explore_kit.config import EnvConfig
-from explore_kit.world.env import ExploreEnv
-from explore_kit.world.maps import load_map
-from explore_kit.world.sim import World
-
-
-def _rate(n: int, seconds: float) -> float:
-    return n / seconds if seconds > 0 else float("inf")
+from explore_kit.experiments.bench_evaluation import frontier_rounds, rerun_overhead_rounds
+from explore_kit.experiments.bench_sim import env_vs_ceiling, largest_real_map, map_build_s
+from explore_kit.experiments.bench_training import checkpoint_overhead, training_rounds
+from explore_kit.learn.runtime import set_torch_for_small_nets
+from explore_kit.store.manifest import git_commit, package_versions
 
 
 def _median_spread(values) -> tuple[float, list[float]]:
@@ -62,278 +60,6 @@ def _median_spread(values) -> tuple[float, list[float]]:
 def _put(results: dict, key: str, values) -> None:
     """results[key] = median of the rounds' values, results[key + '_spread'] = [min, max]."""
     results[key], results[f"{key}_spread"] = _median_spread(values)
-
-
-# --- env against the engine -------------------------------------------------------------------
-
-class _EnvSide:
-    """The env with uniformly random actions, resets included."""
-
-    def __init__(self, map_name: str, seed: int):
-        self.env = ExploreEnv(map_name)
-        self.rng = np.random.default_rng(seed)
-        self.env.reset(seed=seed)
-
-    def __call__(self, n_steps: int) -> float:
-        actions = self.rng.integers(3, size=n_steps)
-        start = time.perf_counter()
-        for action in actions:
-            _, _, terminated, truncated, _ = self.env.step(int(action))
-            if terminated or truncated:
-                self.env.reset()
-        return _rate(n_steps, time.perf_counter() - start)
-
-    def close(self):
-        self.env.close()
-
-
-class _CeilingSide:
-    """The bare pybullet calls of one env step: one stepSimulation (all substeps) and one
-    200-beam rayTestBatch, in the same world, nothing else."""
-
-    def __init__(self, map_name: str):
-        self.world = World(load_map(map_name), EnvConfig())
-        self.world.reset_robot(*self.world.map.start)
-        self.world.step(0)  # set the wheel motors once; the loop only steps and casts
-        self.world.scan()   # fills the ray arrays at the robot's pose
-
-    def __call__(self, n_steps: int) -> float:
-        cid, ray_from, ray_to = self.world.client, self.world._ray_from, self.world._ray_to
-        start = time.perf_counter()
-        for _ in range(n_steps):
-            p.stepSimulation(physicsClientId=cid)
-            p.rayTestBatch(ray_from, ray_to, numThreads=1, physicsClientId=cid)
-        return _rate(n_steps, time.perf_counter() - start)
-
-    def close(self):
-        self.world.close()
-
-
-def env_vs_ceiling(rounds: int = 5, n_steps: int = 1000, map_name: str = "map1", seed: int = 0) -> dict:
-    """{"env": [...], "ceiling": [...], "ratio": [...]}: per round, the env's and the engine's
-    steps per second [1/s] and their ratio, the two in turns after one warm-up round."""
-    env, ceiling = _EnvSide(map_name, seed), _CeilingSide(map_name)
-    try:
-        env(n_steps // 5), ceiling(n_steps // 5)  # warm-up
-        out = {"env": [], "ceiling": [], "ratio": []}
-        for _ in range(rounds):
-            a, b = env(n_steps), ceiling(n_steps)
-            out["env"].append(a), out["ceiling"].append(b), out["ratio"].append(a / b)
-        return out
-    finally:
-        env.close(), ceiling.close()
-
-
-def map_build_s(map_name: str = "real/tb3_sandbox", repeats: int = 5) -> list[float]:
-    """Seconds [s] to load a map and build its pybullet world (walls, robot), each repeat."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        world = World(load_map(map_name), EnvConfig())
-        times.append(time.perf_counter() - start)
-        world.close()
-    return times
-
-
-def largest_real_map() -> str:
-    """Name of the built-in real map with the most cells."""
-    from explore_kit.world.maps import builtin_map_names
-
-    real = [n for n in builtin_map_names() if n.startswith("real/")]
-    return max(real, key=lambda n: load_map(n).occupied.size)
-
-
-# --- training: ours against SB3 ---------------------------------------------------------------
-
-class _OursSide:
-    """One paper-preset training run (no run folder), continued `n_steps` at a time: the loop of
-    `train._train_episodes` (epsilon-greedy act, one update of each network per step, target
-    sync), whole episodes, so a round runs at least n_steps."""
-
-    def __init__(self, reward: str, seed: int, backend: str = "fast"):
-        from dataclasses import replace
-
-        from explore_kit.config import paper
-        from explore_kit.learn.train import Run
-
-        self.config = paper()
-        self.config = replace(self.config, agent=replace(self.config.agent, backend=backend))
-        self.run = Run(self.config, "map1", reward, seed)
-        self.episode, self.seed = 0, seed
-
-    def __call__(self, n_steps: int) -> float:
-        from explore_kit.learn.train import epsilon_at, run_episode
-
-        run, config = self.run, self.config
-        steps, start = 0, time.perf_counter()
-        while steps < n_steps:
-            epsilon = epsilon_at(self.episode, config.agent)
-            row = run_episode(run.env, lambda obs: run.agent.act(obs, epsilon, run.rng),
-                              learner=run.learner, episode=self.episode,
-                              seed=self.seed if self.episode == 0 else None)
-            if (self.episode + 1) % config.agent.target_sync_episodes == 0:
-                run.agent.sync_target()
-            self.episode += 1
-            steps += row["steps"]
-        return _rate(steps, time.perf_counter() - start)
-
-    def close(self):
-        self.run.close()
-
-
-class _SB3Side:
-    """Stable-Baselines3's DQN on the same env and sizes, continued n_steps at a time: same
-    network (64-64), batch 64, buffer 20,000, learning rate 0.002, one gradient step per env
-    step (train_freq=1, gradient_steps=1), learning from step 64 as ours does."""
-
-    def __init__(self, seed: int):
-        from stable_baselines3 import DQN
-
-        self.env = ExploreEnv("map1", EnvConfig(random_start=True))
-        self.model = DQN("MlpPolicy", self.env, learning_rate=0.002, buffer_size=20_000,
-                         batch_size=64, gamma=0.99, train_freq=1, gradient_steps=1,
-                         learning_starts=64, target_update_interval=2000,
-                         policy_kwargs={"net_arch": [64, 64]}, seed=seed, device="cpu", verbose=0)
-        self.first = True
-
-    def __call__(self, n_steps: int) -> float:
-        start = time.perf_counter()
-        self.model.learn(total_timesteps=n_steps, reset_num_timesteps=self.first)
-        self.first = False
-        return _rate(n_steps, time.perf_counter() - start)
-
-    def close(self):
-        self.env.close()
-
-
-def training_rounds(rounds: int = 5, n_steps: int = 600, warmup_steps: int = 300,
-                    seed: int = 0) -> dict:
-    """{"curiosity", "curiosity_torch", "extrinsic", "sb3", "ours_vs_sb3", "fast_vs_torch"}:
-    per round, training steps per second [1/s] of each side, in turns (curiosity, its autograd
-    backend, SB3, extrinsic), after a warm-up of each past the first batch; "sb3" is absent
-    (and so its ratio) without Stable-Baselines3."""
-    sides = {"curiosity": _OursSide("curiosity", seed),
-             "curiosity_torch": _OursSide("curiosity", seed, backend="torch"),
-             "extrinsic": _OursSide("extrinsic", seed)}
-    try:
-        sides["sb3"] = _SB3Side(seed)
-    except ImportError:
-        pass
-    order = [k for k in ("curiosity", "curiosity_torch", "sb3", "extrinsic") if k in sides]
-    try:
-        for name in order:
-            sides[name](warmup_steps)
-        out = {name: [] for name in order}
-        for _ in range(rounds):
-            for name in order:
-                out[name].append(sides[name](n_steps))
-        if "sb3" in out:
-            out["ours_vs_sb3"] = [a / b for a, b in zip(out["curiosity"], out["sb3"])]
-        out["fast_vs_torch"] = [a / b for a, b in zip(out["curiosity"], out["curiosity_torch"])]
-        return out
-    finally:
-        for side in sides.values():
-            side.close()
-
-
-# --- evaluation, recording, frontier ----------------------------------------------------------
-
-def rerun_overhead_rounds(rounds: int = 5, episodes: int = 4, seed: int = 0) -> list[float]:
-    """Per round, the extra time [%] of a Map-2 evaluation with every step logged to a .rrd
-    file against the same evaluation (same seed, so the same steps) unlogged, in turns."""
-    import torch
-
-    from explore_kit.learn.agent import QNetwork
-    from explore_kit.show.recording import Recorder
-    from explore_kit.store.reference import policy_path
-    from explore_kit.learn.train import evaluate
-
-    try:
-        policy = policy_path("curiosity")
-    except FileNotFoundError:  # no reference run yet: a fixed random network
-        policy = QNetwork(generator=torch.Generator().manual_seed(seed))
-    pct = []
-    with tempfile.TemporaryDirectory() as folder:
-        # Warm-up, not counted: Rerun's first recording starts its writer threads.
-        with Recorder(Path(folder) / "warmup.rrd") as recorder:
-            evaluate(policy, map="map2", episodes=1, seed=seed, recorder=recorder)
-        evaluate(policy, map="map2", episodes=1, seed=seed)
-        for _ in range(rounds):
-            start = time.perf_counter()
-            evaluate(policy, map="map2", episodes=episodes, seed=seed)
-            plain = time.perf_counter() - start
-            start = time.perf_counter()
-            with Recorder(Path(folder) / "bench.rrd") as recorder:
-                evaluate(policy, map="map2", episodes=episodes, seed=seed, recorder=recorder)
-            pct.append(100.0 * ((time.perf_counter() - start) / plain - 1.0))
-    return pct
-
-
-def frontier_rounds(n_starts: int = 3, map_name: str = "map2") -> list[float]:
-    """Env steps per second [1/s] of the frontier explorer (`baselines.FrontierPolicy`), its
-    mapping, planning and safety checks included, one round per pose of the map's fixed test
-    start set (one episode of at most 400 steps each), after a short warm-up episode."""
-    from dataclasses import replace
-
-    from explore_kit.evaluate.baselines import FrontierPolicy
-    from explore_kit.evaluate.protocol import load_start_set, run_on_starts
-
-    starts = load_start_set(map_name)[:n_starts]
-    run_on_starts(FrontierPolicy(), map_name, starts[:1], replace(EnvConfig(), max_steps=20))
-    rates = []
-    for pose in starts:
-        start = time.perf_counter()
-        results = run_on_starts(FrontierPolicy(), map_name, pose[None])
-        rates.append(_rate(sum(r.row["steps"] for r in results), time.perf_counter() - start))
-    return rates
-
-
-# --- checkpoints ------------------------------------------------------------------------------
-
-def checkpoint_overhead(episodes: int = 100, blocks: int = 5, reward: str = "curiosity",
-                        seed: int = 0) -> dict:
-    """The share [%] of a paper-preset training run (validation checks included) with a run
-    folder that is spent in `RunFolder.save_checkpoint`, timed call by call inside the run.
-
-    Trains the first `episodes` episodes (the preset's 1,000 cut short) into a temporary
-    folder. Returns {"pct": over all episodes, "blocks_pct": per block of episodes//blocks
-    episodes (each block's checkpoint time over its episodes' wall_s), "episodes",
-    "mean_steps", "ms_per_call", "total_s"}.
-    """
-    from dataclasses import replace
-
-    from explore_kit.config import paper
-    from explore_kit.store.run_folder import RunFolder
-    from explore_kit.learn.train import train
-
-    calls = []
-    original = RunFolder.save_checkpoint
-
-    def timed(self, *args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return original(self, *args, **kwargs)
-        finally:
-            calls.append(time.perf_counter() - start)
-
-    config = replace(paper(), episodes=episodes)
-    RunFolder.save_checkpoint = timed
-    try:
-        with tempfile.TemporaryDirectory() as folder:
-            start = time.perf_counter()
-            rows = train(config, reward=reward, seed=seed, out_dir=Path(folder) / "run", progress=False)
-            total = time.perf_counter() - start
-    finally:
-        RunFolder.save_checkpoint = original
-    size = max(1, episodes // blocks)
-    blocks_pct = []
-    for i in range(0, len(rows) - size + 1, size):
-        # An episode's wall_s ends before its checkpoint: the block's time is both.
-        ckpt = sum(calls[i:i + size])
-        blocks_pct.append(100.0 * ckpt / (sum(r["wall_s"] for r in rows[i:i + size]) + ckpt))
-    return {"pct": 100.0 * sum(calls) / total, "blocks_pct": blocks_pct, "episodes": len(rows),
-            "mean_steps": float(np.mean([r["steps"] for r in rows])),
-            "ms_per_call": 1000.0 * float(np.mean(calls)), "total_s": total}
 
 
 # --- measures of other modules ----------------------------------------------------------------
@@ -503,8 +229,6 @@ def format_table(results: dict) -> str:
 def main(json_path: str | None = None, quick: bool = False) -> dict:
     """Run the benchmark with torch set as for training (one thread, denormals flushed), print
     the table, write JSON if asked."""
-    from explore_kit.learn.runtime import set_torch_for_small_nets
-
     set_torch_for_small_nets()
     start, cpu = time.perf_counter(), time.process_time()
     results = run(quick=quick)
@@ -512,8 +236,6 @@ def main(json_path: str | None = None, quick: bool = False) -> dict:
     results["bench_cpu_s"] = time.process_time() - cpu
     print(format_table(results))
     if json_path:
-        from explore_kit.store.manifest import git_commit, package_versions
-
         commit, uncommitted = git_commit()
         results = {**results, "commit": commit, "uncommitted_changes": uncommitted,
                    "versions": package_versions()}

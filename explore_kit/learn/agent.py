@@ -336,6 +336,15 @@ def adam(net: nn.Module, learning_rate: float, backend: str):
 # --- the agent ----------------------------------------------------------------------------------
 
 
+def epsilon_at(episode: int, config: AgentConfig) -> float:
+    """Exploration rate of an episode: linear from epsilon_start to epsilon_end over
+    epsilon_decay_episodes, then constant (the paper gives no schedule)."""
+    if config.epsilon_decay_episodes <= 0:
+        return config.epsilon_end
+    progress = min(1.0, episode / config.epsilon_decay_episodes)
+    return config.epsilon_start + progress * (config.epsilon_end - config.epsilon_start)
+
+
 class SavesStateDict:
     """`save(path)` and `load(path)` of anything with `state_dict` and `load_state_dict`
     (the agent and every curiosity module)."""

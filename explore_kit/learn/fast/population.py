@@ -9,7 +9,7 @@ each run takes one env step, and then one `fastnets.StackedMLP` op per layer com
 forward and backward passes of all K Q-networks (and of all the paper's forward models), one
 `fastnets.StackedAdam` step updates them all. The study's other options (issue 9) ride along:
 a normalised or coverage reward is each run's own arithmetic on its own numbers
-(`train.Learner.stored_reward`), and an RND or ICM module, which has no stacked form, computes
+(`learner.Learner.stored_reward`), and an RND or ICM module, which has no stacked form, computes
 its reward and takes its update alone, per run, while its Q-networks still batch with the rest.
 
 Same numbers, bit for bit: a run trained in a population writes the same log (all columns
@@ -33,12 +33,12 @@ from __future__ import annotations
 import math
 import statistics
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import torch
+from tqdm.auto import tqdm
 
 from explore_kit.learn.fast import flat_nets as fastnets
 from explore_kit.learn.agent import Batch, fast_q_update, td_target
@@ -47,9 +47,10 @@ from explore_kit.learn.curiosity import (fast_forward_model_update, forward_mode
                                          prediction_error)
 from explore_kit.store.run_folder import RunFolder
 from explore_kit.learn.runtime import set_torch_for_small_nets
-from explore_kit.learn.train import (ALL_REWARDS, Run, _context, end_episode, _finish, _open_logs, _restore,
-                    _run_folder, check_reward, check_selection, episode_row, epsilon_at,
-                    uses_curiosity)
+from explore_kit.learn.agent import epsilon_at
+from explore_kit.learn.episode import EpisodeSums, make_env
+from explore_kit.learn.options import ALL_REWARDS, check_reward, check_selection, uses_curiosity
+from explore_kit.learn.run import Run, run_context
 
 
 class PopulationRun(NamedTuple):
@@ -143,114 +144,75 @@ def check_population(specs: list[PopulationRun]) -> None:
 # --- one member ---------------------------------------------------------------------------------
 
 
-@dataclass
-class Tally:
-    """What an episode in progress has summed so far (train.run_episode's accumulators)."""
-
-    start: float  # perf_counter() [s] before the reset
-    ret_ext: float = 0.0
-    ret_int: float = 0.0
-    curious: bool = False  # whether an intrinsic reward was computed this episode
-    losses_q: list = field(default_factory=list)
-    losses_f: list = field(default_factory=list)
-
-
 class Member:
-    """One run of a population: a `train.Run` with its folder, validator and the episode it is
-    in. Built and restored exactly as `train.train` builds and restores a run."""
+    """One run of a population: a `run.Run`, started, ended and finished exactly as `train`
+    does it, stepped one env step per tick with the parts of its `Learner`."""
 
     def __init__(self, spec: PopulationRun, map_name, overwrite: bool, resume: bool):
-        self.spec, self.config, self.map_name = spec, spec.config, map_name
-        self.folder = _run_folder(spec.out_dir, overwrite, resume, map_name, spec.reward, spec.seed)
-        context = _context(self.config, map_name, spec.reward, spec.seed)
-        checkpoint = self.folder.open(context) if self.folder is not None else None
-        self.run = self.validator = None
-        try:
-            self.run = Run(self.config, map_name, spec.reward, spec.seed)
-            self.episode = _restore(self.run, self.folder, checkpoint)
-            # Run() seeds torch's global RNG and checkpoints store it: keep this run's state.
-            self.torch_rng = torch.get_rng_state()
-            self.validator = _open_logs(self.folder, self.config, map_name, self.episode)
-        except BaseException:
-            self.close()
-            raise
+        self.spec, self.config = spec, spec.config
+        self.run = Run.start(spec.config, map_name, spec.reward, spec.seed, spec.out_dir,
+                             overwrite=overwrite, resume=resume)
+        # Run() seeds torch's global RNG and checkpoints store it: keep this run's state.
+        self.torch_rng = torch.get_rng_state()
         self.history: list[dict] = []
         self.obs = None  # the current scan; None: the next tick starts an episode
-        self.tally = None
+        self.sums: EpisodeSums | None = None
         self.epsilon = math.nan
+
+    @property
+    def episode(self) -> int:
+        """The episode the run is in (or starts next)."""
+        return self.run.episode
 
     @property
     def done(self) -> bool:
         """True once the run has trained all its episodes."""
-        return self.episode >= self.config.episodes
-
-    def finish(self) -> None:
-        """As train() ends a run: last.pt, best.pt if no check picked one, no checkpoint."""
-        if self.folder is not None:
-            _finish(self.run, self.folder)
+        return self.run.done
 
     def begin_episode(self) -> None:
         """Reset the env as run_episode does (the run's seed in episode 0 only)."""
-        tally = Tally(start=time.perf_counter())
-        self.obs, _ = self.run.env.reset(seed=self.spec.seed if self.episode == 0 else None)
-        self.tally, self.epsilon = tally, epsilon_at(self.episode, self.config.agent)
+        self.sums = EpisodeSums(self.run.episode)
+        self.obs, _ = self.run.env.reset(seed=self.run.reset_seed)
+        self.epsilon = self.run.epsilon
 
     def act(self) -> int:
         """Epsilon-greedy, per run: rng.random(), then rng.integers or the greedy action."""
         return self.run.agent.act(self.obs, self.epsilon, self.run.rng)
 
     def store(self, action: int, reward: float, next_obs, terminated: bool, r_int: float) -> None:
-        """Learner's first half: the transition into the replay memory with the reward the
-        run's Learner stores (R_ext + scale R_int; R_ext alone without curiosity, r_int NaN;
-        normalised or with coverage where the config says so)."""
-        total = self.run.learner.stored_reward(reward, r_int)
-        self.run.buffer.add(self.obs, action, total, next_obs, terminated)
-        self.tally.ret_ext += reward
-        if not math.isnan(r_int):
-            self.tally.curious = True
-            self.tally.ret_int += r_int
+        """The transition into the replay memory with the reward the run's Learner stores
+        (`Learner.store`), and into the episode's sums."""
+        self.run.learner.store(self.obs, action, reward, next_obs, terminated, r_int)
+        self.sums.add_step(reward, r_int)
 
     @property
     def ready(self) -> bool:
         """True once the replay memory holds a batch: from then on every step learns."""
-        return len(self.run.buffer) >= self.config.agent.batch_size
+        return self.run.learner.ready
 
     def learn_alone(self) -> None:
-        """Learner's second half on this run's nets alone (used while the stack cannot be)."""
-        batch = self.run.buffer.sample(self.config.agent.batch_size)
-        self.tally.losses_q.append(self.run.agent.update(batch))
-        if self.run.curiosity is not None:
-            self.tally.losses_f.append(self.run.curiosity.update(batch))
+        """`Learner.learn` on this run's nets alone (used while the stack cannot be)."""
+        self.sums.add_losses(*self.run.learner.learn())
 
     def end_step(self, next_obs, terminated: bool, truncated: bool, info: dict) -> dict | None:
-        """Move on to `next_obs`; at an episode's end do what train._train_episodes does after
-        one and return the log row."""
+        """Move on to `next_obs`; at an episode's end do what train() does after one
+        (`Run.end_episode`, with this member's torch RNG state in place, as its checkpoint
+        stores it) and return the log row."""
         self.obs = next_obs
         if not (terminated or truncated):
             return None
-        tally = self.tally
-        row = episode_row(self.episode, info, tally.ret_ext,
-                          tally.ret_int if tally.curious else None, tally.losses_q,
-                          tally.losses_f, tally.start)
+        row = self.sums.row(info)
         row["epsilon"] = self.epsilon
-        self._after_episode(row)
+        torch.set_rng_state(self.torch_rng)
+        self.run.end_episode(row)
         self.history.append(row)
-        self.episode += 1
         self.obs = None
         if self.done:
-            self.finish()
+            self.run.finish()
         return row
 
-    def _after_episode(self, row: dict) -> None:
-        """What train() does after an episode (`train.end_episode`), with this member's torch
-        RNG state in place, as its checkpoint stores it."""
-        torch.set_rng_state(self.torch_rng)
-        end_episode(self.run, self.config, self.folder, self.validator, row, self.episode)
-
     def close(self) -> None:
-        for part in (self.validator, self.run, self.folder):
-            if part is not None:
-                part.close()
+        self.run.close()
 
 
 # --- the population -----------------------------------------------------------------------------
@@ -360,13 +322,13 @@ class Population:
             _sample_into(member.run.buffer, batch_size, self.batch, row)
         batch = {name: torch.from_numpy(array) for name, array in self.batch.items()}
         for member, loss in zip(self.members, self._update_q(batch)):
-            member.tally.losses_q.append(loss)
+            member.sums.add_losses(loss, None)
         if self.curious:
             for i, loss in zip(self.curious, self._update_forward_models(batch)):
-                self.members[i].tally.losses_f.append(loss)
+                self.members[i].sums.add_losses(None, loss)
         for i in self.alone:  # the member's own batch, as ReplayBuffer.sample gives it
             member_batch = Batch(*(batch[name][i] for name in Batch._fields))
-            self.members[i].tally.losses_f.append(self.members[i].run.curiosity.update(member_batch))
+            self.members[i].sums.add_losses(None, self.members[i].run.curiosity.update(member_batch))
 
     def _update_q(self, batch: dict) -> list[float]:
         """DDQNAgent._fast_update of every member at once; returns each one's TD loss."""
@@ -395,7 +357,7 @@ def train_population(config: TrainConfig | None = None, map="map1", runs=(), pro
     each run's log rows of this call, in the order of `runs`.
 
     runs: PopulationRun or tuples (reward, seed, out_dir[, config]); a run's config defaults
-    to `config`. Runs may mix rewards (train.ALL_REWARDS), curiosity modules and scales and
+    to `config`. Runs may mix rewards (options.ALL_REWARDS), curiosity modules and scales and
     differ in anything but the settings of `_shared` (observation size, network sizes, batch
     size, TD loss, gamma, TD target; the forward models' sizes and error) and must use
     backend "fast", one scan and no relabelling; otherwise ValueError in one sentence
@@ -417,12 +379,12 @@ def train_population(config: TrainConfig | None = None, map="map1", runs=(), pro
             member = None if resume and _complete(spec, map) else Member(spec, map, overwrite, resume)
             members.append(member)
             if member is not None and member.done:  # cut after its last checkpoint
-                member.finish()
+                member.run.finish()
         _run(Population([m for m in members if m is not None and not m.done]), progress)
     except KeyboardInterrupt:
         for member in members:
-            if member is not None and member.folder is not None and not member.done:
-                member.folder.print_resume_hint(member.episode)
+            if member is not None and not member.done:
+                member.run.print_resume_hint(member.episode)
         raise
     finally:
         for member in members:
@@ -438,7 +400,7 @@ def _complete(spec: PopulationRun, map_name) -> bool:
     folder = RunFolder(spec.out_dir)
     if not folder.is_complete():
         return False
-    folder.check_same_run(_context(spec.config, map_name, spec.reward, spec.seed))
+    folder.check_same_run(run_context(spec.config, map_name, spec.reward, spec.seed))
     return True
 
 
@@ -447,8 +409,6 @@ def _run(population: Population, progress) -> None:
     members = population.members
     bar = None
     if progress is not False and progress is not None:  # True, or the bar's line number
-        from tqdm.auto import tqdm
-
         bar = tqdm(total=sum(m.config.episodes - m.episode for m in members), unit="ep",
                    desc=f"population of {len(members)}", dynamic_ncols=True,
                    position=0 if progress is True else int(progress))
@@ -466,7 +426,7 @@ def _run(population: Population, progress) -> None:
 
 
 class _SingleRun:
-    """One run stepped as train() steps it (train.Learner: an update per env step), for timing."""
+    """One run stepped as train() steps it (learner.Learner: an update per env step), for timing."""
 
     def __init__(self, config: TrainConfig, map_name, reward: str, seed: int):
         self.run, self.config = Run(config, map_name, reward, seed), config
@@ -490,8 +450,6 @@ class _EnvAlone:
     """The env with uniformly random actions and no learning: the floor under every step."""
 
     def __init__(self, config: TrainConfig, map_name, seed: int):
-        from explore_kit.learn.train import make_env
-
         self.env, self.rng = make_env(map_name, config), np.random.default_rng(seed)
         self.env.reset(seed=seed)
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import inspect
 
+from IPython.display import Markdown, display
+
 
 def show_source(obj, lines: tuple[int, int] | None = None) -> None:
     """Show the source of a library function or class in the notebook, as highlighted Python.
 
     lines: (first, stop) to show only those lines of the source (0-based, stop excluded).
     """
-    from IPython.display import Markdown, display
-
     source = inspect.getsource(obj)
     if lines is not None:
         source = "\n".join(source.splitlines()[lines[0]:lines[1]])

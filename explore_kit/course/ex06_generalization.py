@@ -1,0 +1,50 @@
+"""The checks of notebooks/06_generalization.ipynb's exercises (`check_ex_06_K`) and the helpers they
+measure with; every one is also named in `explore_kit.course.exercises`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_number
+
+
+@exercise_check
+def check_ex_06_1(answer, explored: dict):
+    """The weights file whose episodes explored the most on average."""
+    if answer is None:
+        return False, NOT_DONE
+    if answer not in explored:
+        return False, f"{answer!r}: answer one of {sorted(explored)}"
+    best = max(float(np.mean(v)) for v in explored.values())
+    if float(np.mean(explored[answer])) < best:
+        return False, f"{answer} explored {np.mean(explored[answer]):.1f} m² on average; another file explored {best:.1f}"
+    return True, f"{answer}: {best:.1f} m² on average"
+
+
+@exercise_check
+def check_ex_06_2(answer, test_runs: dict):
+    """The correlation of steps and explored area over all test episodes of both rewards."""
+    if answer is None:
+        return False, NOT_DONE
+    episodes = [row for runs in test_runs.values() for rows in runs for row in rows]
+    expected = float(np.corrcoef([r["steps"] for r in episodes], [r["explored_m2"] for r in episodes])[0, 1])
+    if not is_number(answer) or abs(answer - expected) > 1e-6:
+        return False, f"{answer!r} is not the correlation over the {len(episodes)} episodes"
+    return True, f"{expected:.2f} over {len(episodes)} episodes"
+
+
+@exercise_check
+def check_ex_06_3(answer, report: dict, baseline_names, map_name: str = "real/tb3_sandbox"):
+    """(the baseline that explored the most on the real map, whether curiosity vs it is decided)."""
+    if answer is None or None in answer:
+        return False, NOT_DONE
+    best_name, decided = answer
+    rows = [r for r in report["rows"] if r["map"] == map_name and r["policy"] in baseline_names]
+    expected = max(rows, key=lambda r: r["explored_m2_mean"])["policy"]
+    if best_name != expected:
+        return False, f"{best_name!r} is not the baseline that explored the most on {map_name}"
+    c = next(c for c in report["comparisons"] if c["map"] == map_name and c["a"] == "curiosity" and c["b"] == expected)
+    if decided is not bool(c["decided"]):
+        return False, (f"curiosity − {expected}: {c['diff_m2']:+.1f} m² [{c['diff_ci_low']:+.1f}, "
+                       f"{c['diff_ci_high']:+.1f}]: look at whether the interval holds 0")
+    return True, f"{expected}; curiosity − {expected} is {'decided' if c['decided'] else 'not decided'}"

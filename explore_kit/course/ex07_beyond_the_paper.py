@@ -1,0 +1,73 @@
+"""The checks of notebooks/07_beyond_the_paper.ipynb's exercises (`check_ex_07_K`) and the helpers they
+measure with; every one is also named in `explore_kit.course.exercises`."""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+import torch
+
+from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_number
+
+
+@exercise_check
+def check_ex_07_1(my_rnd_reward: Callable, rnd, next_obs):
+    """RND's reward by hand, my_rnd_reward(f_out, g_out) -> one value per transition, against
+    `rnd.RND.errors` on the same next scans (B, 200)."""
+    next_obs = torch.as_tensor(next_obs, dtype=torch.float32)
+    with torch.no_grad():
+        f_out, g_out = rnd.predictor(next_obs).numpy(), rnd.target(next_obs).numpy()
+    answer = my_rnd_reward(f_out, g_out)
+    if answer is None:
+        return False, NOT_DONE
+    answer = np.asarray(answer, dtype=np.float64)
+    expected = rnd.errors(next_obs).numpy().astype(np.float64)
+    if answer.shape != expected.shape:
+        return False, f"one reward per transition: expected shape {expected.shape}, got {answer.shape}"
+    if not np.allclose(answer, expected, rtol=1e-4, atol=1e-9):
+        worst = int(np.argmax(np.abs(answer - expected)))
+        return False, (f"transition {worst}: yours {answer[worst]:.3g}, RND.errors {expected[worst]:.3g} "
+                       f"(mean or sum? over which axis?)")
+    return True, f"equal to RND.errors on all {len(expected)} transitions (mean {expected.mean():.3g})"
+
+
+def discounted_bonus(r_int: float, scale: float, gamma: float, steps: int = 20_000) -> float:
+    """sum over t < steps of gamma^t * scale * r_int: the bonus a robot that never collides
+    collects, summed term by term (what check_ex_07_2 compares with)."""
+    return float(np.sum(scale * r_int * gamma ** np.arange(steps)))
+
+
+@exercise_check
+def check_ex_07_2(my_bonus: Callable, cases=((0.01, 10.0, 0.99), (0.02, 100.0, 0.9), (0.5, 1.0, 0.95))):
+    """my_bonus(r_int, scale, gamma): the discounted value of a constant intrinsic reward over an
+    endless collision-free life, against the term-by-term sum on three cases."""
+    for r_int, scale, gamma in cases:
+        answer = my_bonus(r_int, scale, gamma)
+        if answer is None:
+            return False, NOT_DONE
+        expected = discounted_bonus(r_int, scale, gamma)
+        if not is_number(answer) or not math.isclose(answer, expected, rel_tol=1e-3):
+            return False, (f"r_int={r_int}, scale={scale}, gamma={gamma}: yours {answer!r}, the sum "
+                           f"of gamma^t * scale * r_int over 20,000 steps is {expected:.3f}")
+    return True, f"for the paper's 0.01 per step, scale 10, gamma 0.99: {discounted_bonus(0.01, 10, 0.99):.2f}"
+
+
+@exercise_check
+def check_ex_07_3(answer, table, map_name: str = "map2", baseline: str = "reflex"):
+    """(the study's arm with the highest IQM on map_name, whether its difference over the
+    baseline is decided), against the study's table (study.json's "table")."""
+    if answer is None or not isinstance(answer, (tuple, list)) or len(answer) != 2 or None in answer:
+        return False, NOT_DONE
+    arm, decided = answer
+    lines = [t for t in table if t["map"] == map_name and t["iqm_m2"] is not None]
+    best = max(lines, key=lambda t: t["iqm_m2"])
+    if arm != best["arm"]:
+        return False, f"{arm!r} is not the arm with the highest IQM on {map_name}"
+    diff, low, high = best[f"diff_over_{baseline}"]
+    if decided is not bool(best[f"decided_over_{baseline}"]):
+        return False, (f"{arm} − {baseline}: {diff:+.1f} m² [{low:+.1f}, {high:+.1f}]: look at whether "
+                       f"the interval holds 0")
+    return True, (f"{arm}; {arm} − {baseline} = {diff:+.1f} m² [{low:+.1f}, {high:+.1f}] is "
+                  f"{'decided' if decided else 'not decided'}")

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import ipywidgets as W
 import matplotlib.pyplot as plt
 import numpy as np
+from IPython.display import display
 
 from explore_kit.world.env import ExploreEnv
 from explore_kit.show.figures import draw_map
@@ -75,9 +77,6 @@ def draw_frame(env_map, frame: Frame, trajectory=None, fig=None):
 def drive_by_hand(map_name="map1", config=None, seed: int = 0):
     """Three buttons (forward, left, right) and a reset: drive the robot, watch scan and
     explored area. Returns the widget (display it, or let the cell show it)."""
-    import ipywidgets as W
-    from IPython.display import display
-
     env = ExploreEnv(map_name, config)
     env.reset(seed=seed)
     path = [env.pose[:2]]
@@ -128,9 +127,6 @@ def drive_by_hand(map_name="map1", config=None, seed: int = 0):
 
 def replay(env_map, frames: list[Frame]):
     """A slider over the steps of a recorded episode."""
-    import ipywidgets as W
-    from IPython.display import display
-
     output = W.Output()
     path = np.array([f.pose[:2] for f in frames])
     slider = W.IntSlider(value=0, min=0, max=len(frames) - 1, description="step",

@@ -44,6 +44,8 @@ def show_in_notebook(recorder_or_path, blueprint=None, width: int | str | None =
     if os.environ.get("EXPLORE_KIT_NO_VIEWER") == "1":
         return None
     prefer_local_viewer_assets()
+    # Imported here, after the line above: the viewer reads where its assets are when it loads
+    # (and rerun_notebook is heavy and needed only in a notebook).
     from rerun.notebook import Viewer
 
     viewer_px = (width, height)

@@ -7,6 +7,8 @@ import json
 import numpy as np
 import rerun as rr
 
+from explore_kit import __version__
+
 PROPERTY_NAME = "explore_kit"
 """Recording property under which the run's facts are stored (entity /__properties/explore_kit)."""
 
@@ -16,8 +18,6 @@ def property_values(properties: dict) -> dict:
 
     `kit_version` (explore_kit.__version__) and `rerun_version` are added when absent.
     """
-    from explore_kit import __version__
-
     values = {"kit_version": __version__, "rerun_version": rr.__version__}
     for key, value in properties.items():
         if not isinstance(key, str) or not key.isidentifier():

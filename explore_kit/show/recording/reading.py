@@ -5,6 +5,8 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+from rerun.chunk import RrdReader
+
 from explore_kit.show.recording.entities import MapExtent, root_of
 from explore_kit.show.recording.properties import properties_in
 
@@ -15,8 +17,6 @@ def read_recording(path):
     Use `.schema().entity_paths()`, `.schema().index_columns()` and `.stream().to_chunks()`.
     A file still being written (no footer yet) is read whole into a `ChunkStore` instead.
     """
-    from rerun.chunk import RrdReader
-
     path = Path(path).expanduser()
     if not path.is_file():
         raise FileNotFoundError(f"Recording '{path}' does not exist.")
@@ -31,8 +31,6 @@ def read_recording(path):
 
 def first_recording_entry(path):
     """The first recording entry of a `.rrd` file (its application_id and recording_id)."""
-    from rerun.chunk import RrdReader
-
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*no footer.*")
         return RrdReader(path).recordings()[0]

@@ -25,7 +25,7 @@ test: $(STAMP)             ## unit tests and the notebooks in quick mode
 bench: $(STAMP)            ## speed benchmark, printed and written to runs/bench.json
 	$(BIN)/explore-kit bench --json runs/bench.json
 
-mutants: $(STAMP)          ## break the training protocol one line at a time; every break must fail a test
+mutants: $(STAMP)          ## break the code that trained results/ one line at a time (Eq. 6, 7, 9, TD loss, fast nets, population, epsilon, sync, rewards); every break must fail a test
 	$(BIN)/python scripts/mutants.py
 
 lab: $(STAMP)              ## JupyterLab on the notebooks

@@ -8,10 +8,10 @@ import torch
 import torch.nn.functional as F
 from torch.nn.utils import parameters_to_vector
 
-from explore_kit.learn.agent import (
-    MLP, Batch, DDQNAgent, QNetwork, ReplayBuffer, double_dqn_target, dqn_target, load_policy,
-    q_network_sizes, td_loss,
-)
+from explore_kit.learn.agent import DDQNAgent, double_dqn_target, dqn_target, td_loss
+from explore_kit.learn.checkpoints import load_policy, q_network_sizes
+from explore_kit.learn.nets import MLP, QNetwork
+from explore_kit.learn.replay import Batch, ReplayBuffer
 from explore_kit.config import AgentConfig
 from explore_kit.learn.fast.flat_nets import FlatMLP
 

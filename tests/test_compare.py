@@ -81,7 +81,7 @@ def test_bad_input_is_one_sentence_and_writes_nothing(tmp_path, capsys, args, me
 def test_a_policy_of_another_size_and_a_foreign_start_set_are_refused(tmp_path):
     import torch
 
-    from explore_kit.learn.agent import QNetwork
+    from explore_kit.learn.nets import QNetwork
 
     wrong = tmp_path / "wrong.pt"
     torch.save(QNetwork(100, 3, (8,), torch.Generator()).state_dict(), wrong)

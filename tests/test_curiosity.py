@@ -5,7 +5,8 @@ import pytest
 import torch
 from torch.nn.utils import parameters_to_vector
 
-from explore_kit.learn.agent import MLP, Batch
+from explore_kit.learn.nets import MLP
+from explore_kit.learn.replay import Batch
 from explore_kit.config import CuriosityConfig
 from explore_kit.learn.curiosity import Curiosity, ForwardModel, action_feature, prediction_error
 from explore_kit.learn.fast.flat_nets import FlatMLP

@@ -20,7 +20,9 @@ import torch
 import torch.nn.functional as F
 from torch.nn.utils import parameters_to_vector
 
-from explore_kit.learn.agent import MLP, Batch, DDQNAgent, QNetwork, td_loss
+from explore_kit.learn.agent import DDQNAgent, td_loss
+from explore_kit.learn.nets import MLP, QNetwork
+from explore_kit.learn.replay import Batch
 from explore_kit.config import AgentConfig, CuriosityConfig
 from explore_kit.learn.curiosity import Curiosity, ForwardModel
 from explore_kit.learn.fast.flat_nets import (

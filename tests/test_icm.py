@@ -5,7 +5,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from explore_kit.learn.agent import Batch
+from explore_kit.learn.replay import Batch
 from explore_kit.config import CuriosityConfig
 from explore_kit.learn.curiosity import make_curiosity
 from explore_kit.learn.icm import BETA, ICM, LAMBDA

@@ -11,7 +11,8 @@ import pytest
 import torch
 
 import explore_kit.learn.train as train_module
-from explore_kit.learn.agent import DDQNAgent, ReplayBuffer
+from explore_kit.learn.agent import DDQNAgent
+from explore_kit.learn.replay import ReplayBuffer
 from explore_kit.config import EnvConfig, quick
 from explore_kit.learn.curiosity import Curiosity
 from explore_kit.world.env import ExploreEnv

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from explore_kit.learn.agent import DDQNAgent, ReplayBuffer, load_policy
+from explore_kit.learn.agent import DDQNAgent
+from explore_kit.learn.checkpoints import load_policy
+from explore_kit.learn.replay import ReplayBuffer
 from explore_kit.config import AgentConfig, CuriosityConfig, paper, quick
 from explore_kit.learn.policies import StackedQPolicy, load_q_policy
 from explore_kit.world.stacking import StudyEnv

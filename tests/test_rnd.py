@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from explore_kit.learn.agent import Batch
+from explore_kit.learn.replay import Batch
 from explore_kit.config import CuriosityConfig
 from explore_kit.learn.curiosity import Curiosity, make_curiosity
 from explore_kit.learn.rnd import RND

@@ -46,7 +46,7 @@ def test_quick_training_writes_the_log_and_both_policies(tmp_path, reward):
 def test_validation_keeps_the_best_greedy_policy_and_leaves_training_untouched(tmp_path):
     """best.pt is the weights of the validation check with the most explored area,
     best_paper.pt those of the longest training episode; validating changes no log value."""
-    from explore_kit.learn.agent import load_policy
+    from explore_kit.learn.checkpoints import load_policy
     from explore_kit.learn.policies import QPolicy
     from explore_kit.evaluate.protocol import run_on_starts
     from explore_kit.world.starts import load_start_set

@@ -14,7 +14,7 @@ from explore_kit.config import EnvConfig
 from explore_kit.evaluate.baselines import FrontierPolicy
 from explore_kit.evaluate.protocol import run_on_starts
 from explore_kit.experiments.bench_sim import rate
-from explore_kit.learn.agent import QNetwork
+from explore_kit.learn.nets import QNetwork
 from explore_kit.learn.train import evaluate
 from explore_kit.show.recording import Recorder
 from explore_kit.store.reference import policy_path

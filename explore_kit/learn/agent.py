@@ -1,14 +1,17 @@
-"""Double DQN (Sec. II-E, III-F, IV-A): the Q-network, the replay memory and the agent.
+"""Double DQN (Sec. II-E, III-F, IV-A): the TD targets, the TD loss and the agent.
 
 The pieces, in the order a notebook meets them:
 
-- `MLP`: nn.Sequential(Linear, ReLU, Linear, ReLU, Linear), weights drawn from a seeded generator.
-- `QNetwork`: Q(s, .; w), 200 LiDAR ranges in, 3 Q-values out (200-64-64-3, Sec. III-F).
-- `ReplayBuffer`: the experience replay memory (ERM) of (S_t, A_t, R_t, S_t+1, done).
-- `dqn_target` (Eq. 6) and `double_dqn_target` (Eq. 7): the two TD targets, side by side.
-- `td_loss`: the Huber or squared TD error.
+- `dqn_target` (Eq. 6) and `double_dqn_target` (Eq. 7): the two TD targets, side by side;
+  `td_target` picks one (AgentConfig.target).
+- `td_loss`: the Huber or squared TD error; `fast_q_update` one gradient step of it on the
+  fast backend (one run, or K runs of a population at once).
+- `epsilon_at`: the exploration rate of an episode.
 - `DDQNAgent`: epsilon-greedy `act`, one gradient step `update`, `sync_target`, `save`.
-- `load_policy`: a saved Q-network back, ready for a greedy test run.
+
+Its parts live next door: the networks in `explore_kit.learn.nets` (`MLP`, `QNetwork`,
+`adam`), the replay memory in `explore_kit.learn.replay` (`ReplayBuffer`, `Batch`), saving
+and loading in `explore_kit.learn.checkpoints` (`load_policy`).
 
 Two backends, `AgentConfig.backend`, one agent. "torch" is the code to read: `nn.Sequential`
 networks, `loss.backward()` and `torch.optim.Adam`, as in CleanRL's dqn.py. "fast", the default,
@@ -34,196 +37,18 @@ torch version, thread count, denormal setting and backend.
 
 from __future__ import annotations
 
-import errno
-import math
-from collections import OrderedDict
-from pathlib import Path
-from typing import NamedTuple, Sequence
-
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch import nn
 
-from explore_kit.learn.fast import flat_nets as fastnets
 from explore_kit.config import AgentConfig, check_choice
+from explore_kit.learn.checkpoints import SavesStateDict, q_network_sizes
+from explore_kit.learn.fast import flat_nets as fastnets
+from explore_kit.learn.nets import QNetwork, adam, as_float
+from explore_kit.learn.replay import Batch
 
 LOSSES = ("huber", "mse")
 TARGETS = ("double", "dqn")   # AgentConfig.target: Eq. 7 (Double DQN) or Eq. 6 (DQN)
-
-
-# --- networks -----------------------------------------------------------------------------------
-
-
-class MLP(nn.Sequential):
-    """A fully connected network: nn.Sequential(Linear, ReLU, ..., Linear), linear output.
-
-    The Linear layers are named "0", "1", ... and the ReLUs "relu0", "relu1", ..., so the
-    state_dict keys (0.weight, 0.bias, 1.weight, ...) count weight layers, as
-    `fastnets.FlatMLP`'s do.
-
-    sizes: layer widths from input to output, e.g. (200, 64, 64, 3).
-    generator: torch.Generator for the initial weights (None: torch's global generator).
-    """
-
-    def __init__(self, sizes: Sequence[int], generator: torch.Generator | None = None):
-        sizes = tuple(int(size) for size in sizes)
-        if len(sizes) < 2 or min(sizes) < 1:
-            raise ValueError(f"An MLP needs at least two positive layer sizes, got {sizes}.")
-        layers = OrderedDict()
-        for index, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
-            # skip_init: no draw from torch's global RNG; reset_parameters draws from `generator`.
-            layers[str(index)] = nn.utils.skip_init(nn.Linear, n_in, n_out)
-            if index < len(sizes) - 2:
-                layers[f"relu{index}"] = nn.ReLU()
-        super().__init__(layers)
-        self.sizes = sizes
-        self.reset_parameters(generator)
-
-    @torch.no_grad()
-    def reset_parameters(self, generator: torch.Generator | None = None) -> None:
-        """torch's default nn.Linear init, drawn from `generator`: weights and biases uniform
-        in [-1/sqrt(n_in), 1/sqrt(n_in)], layer by layer, weight before bias."""
-        for layer in self:
-            if isinstance(layer, nn.Linear):
-                bound = 1.0 / math.sqrt(layer.in_features)
-                layer.weight.uniform_(-bound, bound, generator=generator)
-                layer.bias.uniform_(-bound, bound, generator=generator)
-
-    @torch.no_grad()
-    def predict(self, x: torch.Tensor) -> torch.Tensor:
-        """The output for input x without an autograd graph (for targets and acting)."""
-        return self(x)
-
-
-def mlp(sizes: Sequence[int], generator: torch.Generator | None = None,
-        backend: str = "torch") -> nn.Module:
-    """An `MLP` ("torch") or the same network, same initial weights, as a `fastnets.FlatMLP`
-    ("fast"). Both have `predict(x)` (the output without an autograd graph) and `sizes`."""
-    layers = MLP(sizes, generator)
-    if fastnets.check_backend(backend) == "fast":
-        return fastnets.FlatMLP.copy_of(layers)
-    return layers
-
-
-class QNetwork(nn.Module):
-    """Q(s, .; w): the LiDAR scan s in, one Q-value per action out (Sec. III-F).
-
-    200 inputs (ranges in [0, 1]), hidden layers of 64 and 64 ReLU units, 3 linear outputs
-    (0 forward, 1 left, 2 right). Q-values are in reward units (Eq. 8: -100 per collision).
-    backend: "torch" (`layers` is an `MLP`) or "fast" (a `fastnets.FlatMLP`); the same
-    state_dict either way.
-    """
-
-    def __init__(self, n_inputs: int = 200, n_actions: int = 3,
-                 hidden_sizes: Sequence[int] = (64, 64), generator: torch.Generator | None = None,
-                 backend: str = "torch"):
-        super().__init__()
-        self.layers = mlp((n_inputs, *hidden_sizes, n_actions), generator, backend)
-        self.sizes, self.backend = self.layers.sizes, backend
-        self.n_inputs, self.n_actions = int(n_inputs), int(n_actions)
-        self.hidden_sizes = tuple(self.sizes[1:-1])
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """Q(s, a; w) for every action a: (n_actions,) for one scan, (B, n_actions) for B."""
-        return self.layers(obs)
-
-    def predict(self, obs: torch.Tensor) -> torch.Tensor:
-        """The same Q-values without an autograd graph."""
-        return self.layers.predict(obs)
-
-
-# --- replay memory ------------------------------------------------------------------------------
-
-
-class Batch(NamedTuple):
-    """A minibatch of transitions as torch tensors, B rows each."""
-
-    obs: torch.Tensor
-    """S_t, LiDAR ranges in [0, 1], float32 (B, obs_dim)."""
-    action: torch.Tensor
-    """A_t, action index, int64 (B,)."""
-    reward: torch.Tensor
-    """R_t+1, reward units, float32 (B,)."""
-    next_obs: torch.Tensor
-    """S_t+1, float32 (B, obs_dim)."""
-    done: torch.Tensor
-    """1.0 where S_t+1 is terminal (collision), else 0.0, float32 (B,)."""
-
-
-class ReplayBuffer:
-    """The experience replay memory (ERM, Sec. II-D, IV-A): the last `capacity` transitions.
-
-    Arrays are allocated once; when full, each new transition overwrites the oldest.
-    capacity: transitions kept (Table I: 20,000). obs_dim: ranges per scan (200).
-    rng: the numpy Generator that draws the minibatch indices.
-    """
-
-    def __init__(self, capacity: int, obs_dim: int, rng: np.random.Generator):
-        if capacity < 1:
-            raise ValueError(f"Replay buffer capacity must be at least 1, got {capacity}.")
-        self.capacity, self.obs_dim, self.rng = int(capacity), int(obs_dim), rng
-        self.obs = np.zeros((self.capacity, self.obs_dim), dtype=np.float32)
-        self.action = np.zeros(self.capacity, dtype=np.int64)
-        self.reward = np.zeros(self.capacity, dtype=np.float32)
-        self.next_obs = np.zeros((self.capacity, self.obs_dim), dtype=np.float32)
-        self.done = np.zeros(self.capacity, dtype=np.float32)
-        self.next_index = 0  # where the next transition goes
-        self.size = 0
-
-    def __len__(self) -> int:
-        return self.size
-
-    def add(self, obs, action: int, reward: float, next_obs, terminated: bool) -> None:
-        """Store one transition (S_t, A_t, R_t+1, S_t+1, done).
-
-        terminated: True only when the episode ended in a terminal state (a collision). An
-        episode cut at the step limit is truncated, not terminated: its S_t+1 still has a
-        future, so its TD target must bootstrap, and `terminated` must be False.
-        """
-        i = self.next_index
-        self.obs[i] = obs
-        self.action[i] = action
-        self.reward[i] = reward
-        self.next_obs[i] = next_obs
-        self.done[i] = float(terminated)
-        self.next_index = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
-
-    def draw(self, batch_size: int) -> np.ndarray:
-        """The indices of `batch_size` stored transitions, uniform, with replacement, by `rng`
-        (what `sample` takes; a population copies those rows into its stacked batch)."""
-        if self.size == 0:
-            raise ValueError("Cannot sample from an empty replay buffer: add transitions first.")
-        return self.rng.integers(0, self.size, size=batch_size)
-
-    def sample(self, batch_size: int) -> Batch:
-        """`batch_size` transitions drawn uniformly, with replacement, by `rng`."""
-        index = self.draw(batch_size)
-        # Fancy indexing copies, so torch.from_numpy can share those copies without another one.
-        return Batch(torch.from_numpy(self.obs[index]), torch.from_numpy(self.action[index]),
-                     torch.from_numpy(self.reward[index]), torch.from_numpy(self.next_obs[index]),
-                     torch.from_numpy(self.done[index]))
-
-    def state_dict(self) -> dict:
-        """The stored transitions and write position, as tensors (for torch.save)."""
-        arrays = {name: torch.from_numpy(getattr(self, name).copy())
-                  for name in ("obs", "action", "reward", "next_obs", "done")}
-        return {**arrays, "next_index": self.next_index, "size": self.size}
-
-    def load_state_dict(self, state: dict, source: str = "the state dict") -> None:
-        """Restore `state_dict()`; ValueError naming `source` if it does not fit this buffer."""
-        expected = {"obs": self.obs.shape, "action": self.action.shape, "reward": self.reward.shape,
-                    "next_obs": self.next_obs.shape, "done": self.done.shape}
-        for name, shape in expected.items():
-            value = state.get(name) if isinstance(state, dict) else None
-            if not isinstance(value, torch.Tensor) or tuple(value.shape) != shape:
-                raise ValueError(f"{source} holds no replay buffer of capacity {self.capacity} "
-                                 f"and obs_dim {self.obs_dim}: key '{name}' should have shape "
-                                 f"{shape}.")
-        for name in expected:
-            getattr(self, name)[:] = state[name].numpy()
-        self.next_index, self.size = int(state["next_index"]), int(state["size"])
 
 
 # --- targets and loss (Eq. 6, Eq. 7) --------------------------------------------------------------
@@ -239,7 +64,7 @@ def dqn_target(target_net: QNetwork, reward, next_obs, done, gamma: float) -> to
     K runs at once: a `fastnets.StackedMLP` and (K, B) stacks, Y (K, B); actions are the
     last dimension.
     """
-    reward, next_obs, done = _as_float(reward), _as_float(next_obs), _as_float(done)
+    reward, next_obs, done = as_float(reward), as_float(next_obs), as_float(done)
     next_value = target_net.predict(next_obs).max(dim=-1).values
     return reward + gamma * (1.0 - done) * next_value
 
@@ -256,7 +81,7 @@ def double_dqn_target(online_net: QNetwork, target_net: QNetwork, reward, next_o
     done (B,) in {0, 1}; returns Y (B,) in reward units, without an autograd graph. As
     `dqn_target`, K runs at once with StackedMLPs and (K, B) stacks.
     """
-    reward, next_obs, done = _as_float(reward), _as_float(next_obs), _as_float(done)
+    reward, next_obs, done = as_float(reward), as_float(next_obs), as_float(done)
     best_next_action = online_net.predict(next_obs).argmax(dim=-1, keepdim=True)
     next_value = target_net.predict(next_obs).gather(-1, best_next_action).squeeze(-1)
     return reward + gamma * (1.0 - done) * next_value
@@ -312,27 +137,6 @@ def fast_q_update(layers, optimizer, obs: torch.Tensor, action: torch.Tensor,
     return losses
 
 
-def _as_float(x) -> torch.Tensor:
-    """A float32 tensor of x (numpy arrays and float32 tensors are not copied)."""
-    return torch.as_tensor(x, dtype=torch.float32)
-
-
-def adam(net: nn.Module, learning_rate: float, backend: str):
-    """The optimiser of a net: torch.optim.Adam ("torch"), or fastnets.Adam on the flat
-    weights of its `layers` ("fast"). The same maths (Kingma & Ba, 2015).
-
-    fused=True computes Adam for all parameters in one kernel instead of several tensor ops per
-    parameter: about 1.3x faster per update on these nets than the default (and than
-    foreach=True, which is no faster here). torch before 2.4 has no fused Adam on the CPU.
-    """
-    if backend == "fast":
-        return fastnets.Adam(net.layers.flat_params, net.layers.flat_grads, learning_rate)
-    try:
-        return torch.optim.Adam(net.parameters(), lr=learning_rate, fused=True)
-    except RuntimeError:  # torch < 2.4: fused only on GPUs
-        return torch.optim.Adam(net.parameters(), lr=learning_rate)
-
-
 # --- the agent ----------------------------------------------------------------------------------
 
 
@@ -343,26 +147,6 @@ def epsilon_at(episode: int, config: AgentConfig) -> float:
         return config.epsilon_end
     progress = min(1.0, episode / config.epsilon_decay_episodes)
     return config.epsilon_start + progress * (config.epsilon_end - config.epsilon_start)
-
-
-class SavesStateDict:
-    """`save(path)` and `load(path)` of anything with `state_dict` and `load_state_dict`
-    (the agent and every curiosity module)."""
-
-    def save(self, path) -> None:
-        """Write `state_dict()` to `path` with torch.save (an agent's reads back with
-        `load_policy` too). OSError naming `path` if it cannot be written: torch.save reports
-        a full disk as a RuntimeError from its zip writer ("unexpected pos ..."), which says
-        neither."""
-        try:
-            torch.save(self.state_dict(), path)
-        except RuntimeError as error:
-            raise OSError(errno.EIO, f"torch.save could not write the checkpoint (is the disk "
-                                     f"full?)", str(path)) from error
-
-    def load(self, path) -> None:
-        """Restore a file written by `save`; FileNotFoundError or ValueError naming the file."""
-        self.load_state_dict(read_checkpoint(path), f"Checkpoint {path}")
 
 
 class DDQNAgent(SavesStateDict):
@@ -390,11 +174,11 @@ class DDQNAgent(SavesStateDict):
 
     def q_values(self, obs) -> np.ndarray:
         """Q(s, a; w) of the online net for one scan, one value per action (reward units)."""
-        return self.online.predict(_as_float(obs)).numpy().copy()
+        return self.online.predict(as_float(obs)).numpy().copy()
 
     def greedy(self, obs) -> int:
         """argmax_a Q(s, a; w) for one scan (200 ranges in [0, 1])."""
-        return int(self.online.predict(_as_float(obs)).argmax())
+        return int(self.online.predict(as_float(obs)).argmax())
 
     def act(self, obs, epsilon: float, rng: np.random.Generator) -> int:
         """Epsilon-greedy: a uniformly random action with probability epsilon, else greedy."""
@@ -472,84 +256,3 @@ class DDQNAgent(SavesStateDict):
 def _copy(state: dict) -> dict:
     """A state_dict whose tensors own their memory (not views of a FlatMLP's flat tensor)."""
     return {key: value.detach().clone() for key, value in state.items()}
-
-
-# --- checkpoints ----------------------------------------------------------------------------------
-
-
-def read_checkpoint(path) -> dict:
-    """torch.load(path, weights_only=True), with errors that name the file.
-
-    FileNotFoundError if there is no such file; ValueError if torch cannot read it.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"Checkpoint {path} does not exist.")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as error:  # torch raises many kinds here: pickle, zip, EOF, runtime errors
-        # One sentence for the user; torch's own (multi-line) message stays in the chain.
-        raise ValueError(f"Checkpoint {path} is corrupt or not a torch checkpoint "
-                         f"({type(error).__name__}).") from error
-
-
-def q_network_sizes(state, source: str = "the state dict") -> tuple[int, ...]:
-    """The layer sizes (n_inputs, *hidden_sizes, n_actions) a QNetwork state_dict describes.
-
-    ValueError naming `source` if the keys are not layers.0.weight, layers.0.bias, ... or
-    the shapes do not chain.
-    """
-    if not isinstance(state, dict) or not state:
-        raise ValueError(f"{source} is not a QNetwork state_dict.")
-    n_layers = len(state) // 2
-    expected_keys = {f"layers.{i}.{kind}" for i in range(n_layers) for kind in ("weight", "bias")}
-    if set(state) != expected_keys:
-        raise ValueError(f"{source} is not a QNetwork state_dict: expected keys layers.0.weight, "
-                         f"layers.0.bias, ..., got {sorted(state)[:6]}.")
-    sizes = []
-    for i in range(n_layers):
-        weight, bias = state[f"layers.{i}.weight"], state[f"layers.{i}.bias"]
-        if (not isinstance(weight, torch.Tensor) or not isinstance(bias, torch.Tensor)
-                or weight.dim() != 2 or tuple(bias.shape) != (weight.shape[0],)
-                or (sizes and weight.shape[1] != sizes[-1])):
-            raise ValueError(f"{source} has a layers.{i} weight or bias of the wrong shape "
-                             f"(weight {tuple(getattr(weight, 'shape', ()))}, bias "
-                             f"{tuple(getattr(bias, 'shape', ()))}, input size expected "
-                             f"{sizes[-1] if sizes else 'any'}).")
-        if not sizes:
-            sizes.append(int(weight.shape[1]))
-        sizes.append(int(weight.shape[0]))
-    return tuple(sizes)
-
-
-def load_policy(path, n_inputs: int | None = 200, n_actions: int | None = 3,
-                backend: str = "fast") -> QNetwork:
-    """The online Q-network of a file written by `DDQNAgent.save` with either backend (or a
-    bare QNetwork state_dict), with the hidden layer sizes read from the file.
-
-    n_inputs: the ranges per scan the env gives (EnvConfig().n_beams = 200); n_actions: the
-    env's actions (3: forward, left, right); None skips that check. backend: of the returned
-    QNetwork; "fast" (the default) acts with the numbers, and the speed, of training's nets.
-    FileNotFoundError if the file is missing; ValueError in one sentence naming the file if it
-    is corrupt, holds no Q-network, maps another number of inputs or actions, or holds NaN or
-    infinite weights.
-    """
-    state = read_checkpoint(path)
-    if isinstance(state, dict) and "online" in state:
-        state = state["online"]
-    sizes = q_network_sizes(state, f"Checkpoint {path}")
-    if (n_inputs is not None and sizes[0] != n_inputs) or (
-            n_actions is not None and sizes[-1] != n_actions):
-        raise ValueError(f"Checkpoint {path} maps {sizes[0]} inputs to {sizes[-1]} actions; "
-                         f"expected {n_inputs if n_inputs is not None else 'any number of'} "
-                         f"inputs (one range per LiDAR beam, EnvConfig.n_beams) and "
-                         f"{n_actions if n_actions is not None else 'any number of'} actions.")
-    for key, tensor in state.items():
-        bad = int((~torch.isfinite(tensor)).sum())
-        if bad:
-            raise ValueError(f"Checkpoint {path} holds {bad} NaN or infinite weights in {key} "
-                             f"(of {tensor.numel()}), so its Q-values are not numbers.")
-    # A throwaway generator: the initial weights are overwritten, and torch's global RNG stays put.
-    net = QNetwork(sizes[0], sizes[-1], sizes[1:-1], torch.Generator(), backend)
-    net.load_state_dict(state)
-    return net.eval()

@@ -22,7 +22,10 @@ import torch.nn.functional as F
 from torch import nn
 
 from explore_kit.learn.fast import flat_nets as fastnets
-from explore_kit.learn.agent import SavesStateDict, adam, mlp
+from explore_kit.learn.checkpoints import SavesStateDict
+from explore_kit.learn.icm import ICM
+from explore_kit.learn.nets import adam, mlp
+from explore_kit.learn.rnd import RND
 from explore_kit.config import CuriosityConfig, check_choice
 
 ERRORS = ("mse", "signed")
@@ -224,9 +227,5 @@ def make_curiosity(config: CuriosityConfig, obs_dim: int = 200, seed: int = 0,
     if module == "forward":
         return Curiosity(config, obs_dim=obs_dim, seed=seed, n_actions=n_actions, backend=backend)
     if module == "rnd":
-        from explore_kit.learn.rnd import RND
-
         return RND(config, obs_dim=obs_dim, seed=seed, n_actions=n_actions)
-    from explore_kit.learn.icm import ICM
-
     return ICM(config, obs_dim=obs_dim, seed=seed, n_actions=n_actions)

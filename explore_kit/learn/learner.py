@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from explore_kit.learn.agent import DDQNAgent, ReplayBuffer
+from explore_kit.learn.agent import DDQNAgent
+from explore_kit.learn.replay import ReplayBuffer
 from explore_kit.learn.curiosity import Curiosity
 from explore_kit.learn.rewards import batch_normalize
 

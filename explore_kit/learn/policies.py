@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from explore_kit.learn.agent import load_policy
+from explore_kit.learn.checkpoints import load_policy
 from explore_kit.world.episodes import Policy
 
 

@@ -26,7 +26,8 @@ import copy
 import torch
 import torch.nn.functional as F
 
-from explore_kit.learn.agent import MLP, SavesStateDict
+from explore_kit.learn.checkpoints import SavesStateDict
+from explore_kit.learn.nets import MLP
 from explore_kit.config import CuriosityConfig
 
 

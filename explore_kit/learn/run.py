@@ -23,7 +23,8 @@ import numpy as np
 import torch
 
 from explore_kit.config import TrainConfig
-from explore_kit.learn.agent import DDQNAgent, ReplayBuffer, epsilon_at
+from explore_kit.learn.agent import DDQNAgent, epsilon_at
+from explore_kit.learn.replay import ReplayBuffer
 from explore_kit.learn.curiosity import make_curiosity
 from explore_kit.learn.episode import make_env
 from explore_kit.learn.learner import Learner

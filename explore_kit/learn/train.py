@@ -14,22 +14,33 @@ names them, so a notebook reaches all of training through `train.`.
 from __future__ import annotations
 
 from explore_kit.config import TrainConfig, paper
-from explore_kit.learn.agent import DDQNAgent, QNetwork, ReplayBuffer, epsilon_at  # noqa: F401 (notebooks)
-from explore_kit.learn.episode import episode_row, make_env, run_episode  # noqa: F401 (notebooks)
-from explore_kit.learn.learner import Learner  # noqa: F401 (notebooks: train.Learner)
-from explore_kit.learn.options import (ALL_REWARDS, REWARDS, SELECTIONS, STUDY_REWARDS,  # noqa: F401
+from explore_kit.learn.agent import DDQNAgent, epsilon_at
+from explore_kit.learn.episode import episode_row, make_env, run_episode
+from explore_kit.learn.learner import Learner
+from explore_kit.learn.nets import QNetwork
+from explore_kit.learn.options import (ALL_REWARDS, REWARDS, SELECTIONS, STUDY_REWARDS,
                                        beyond_paper, check_options, check_reward, check_selection,
                                        uses_coverage, uses_curiosity)
 from explore_kit.learn.progress import progress_bar
+from explore_kit.learn.replay import ReplayBuffer
 from explore_kit.learn.run import Run
 from explore_kit.learn.runtime import set_torch_for_small_nets
-from explore_kit.learn.selection import Selection  # noqa: F401 (notebooks: train.Selection)
-from explore_kit.learn.validation import (EVAL_COLUMNS, Validator, evaluate,  # noqa: F401 (notebooks)
+from explore_kit.learn.selection import Selection
+from explore_kit.learn.validation import (EVAL_COLUMNS, Validator, evaluate,
                                           random_policy_baseline)
-from explore_kit.store.logs import CsvLog, format_row, read_log  # noqa: F401 (read_log, format_row: for notebooks)
-from explore_kit.store.run_folder import (BEST_FILE, BEST_PAPER_FILE, CHECKPOINT_FILE, LAST_FILE,  # noqa: F401
+from explore_kit.store.logs import CsvLog, format_row, read_log
+from explore_kit.store.run_folder import (BEST_FILE, BEST_PAPER_FILE, CHECKPOINT_FILE, LAST_FILE,
                                           LOG_COLUMNS, LOG_FILE, VALIDATION_COLUMNS,
                                           VALIDATION_FILE, RunFolder)
+
+__all__ = [  # train() and, for notebooks (`train.run_episode`, ...), the pieces it is made of
+    "train", "Run", "run_episode", "episode_row", "make_env", "Learner", "Selection",
+    "Validator", "evaluate", "random_policy_baseline", "EVAL_COLUMNS", "epsilon_at",
+    "DDQNAgent", "QNetwork", "ReplayBuffer", "REWARDS", "STUDY_REWARDS", "ALL_REWARDS",
+    "SELECTIONS", "beyond_paper", "check_options", "check_reward", "check_selection",
+    "uses_coverage", "uses_curiosity", "CsvLog", "format_row", "read_log", "BEST_FILE",
+    "BEST_PAPER_FILE", "CHECKPOINT_FILE", "LAST_FILE", "LOG_COLUMNS", "LOG_FILE",
+    "VALIDATION_COLUMNS", "VALIDATION_FILE", "RunFolder"]
 
 
 def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsic", seed: int = 0,

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from explore_kit.config import TrainConfig, paper
-from explore_kit.learn.agent import DDQNAgent, QNetwork
+from explore_kit.learn.agent import DDQNAgent
+from explore_kit.learn.nets import QNetwork
 from explore_kit.learn.episode import make_env, run_episode
 from explore_kit.learn.progress import progress_bar as _progress
 from explore_kit.learn.runtime import set_torch_for_small_nets

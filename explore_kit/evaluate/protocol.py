@@ -19,17 +19,21 @@ from explore_kit.world.starts import load_start_set  # noqa: F401 (the notebooks
 
 
 def run_on_starts(policy, map_name, starts: np.ndarray, config: EnvConfig | None = None,
-                  first_index: int = 0) -> list[EpisodeResult]:
+                  first_index: int = 0, seed: int = 0, recorder=None, root: str = "") -> list[EpisodeResult]:
     """`policy` from every pose in `starts`, one episode each, in one env of `map_name`.
 
-    Episode i uses seed first_index + i for the policy's own randomness, so a set split over
-    processes gives the same episodes as one run through it.
+    Episode i uses seed seed + first_index + i for the policy's own randomness, so a set split
+    over processes gives the same episodes as one run through it. With a recorder the map and
+    every step go into it under `root` (episode i as episode first_index + i).
     """
     env = ExploreEnv(map_name, config if config is not None else EnvConfig())
+    if recorder is not None:
+        recorder.log_map(env.map, root=root)
     try:
         results = []
         for i, start in enumerate(starts):
-            result = run_test_episode(env, policy, start, seed=first_index + i)
+            result = run_test_episode(env, policy, start, seed=seed + first_index + i, recorder=recorder,
+                                      episode=first_index + i, root=root)
             result.row = {"start": first_index + i, **result.row}
             results.append(result)
         return results

@@ -33,32 +33,65 @@ class Policy:
         raise NotImplementedError
 
 
-
 @dataclass
 class EpisodeResult:
     """What one test episode measured."""
 
     row: dict
-    """steps, collided, explored_m2, explored_frac and explored_m2_at_<milestone>."""
+    """steps, collided, explored_m2, explored_frac and explored_m2_at_<milestone>, free_m2
+    (the columns of a result CSV)."""
     curve_m2: np.ndarray
     """Explored area [m²] after each step 0..max_steps, float32; held at its last value
     after the episode ended."""
+    return_extrinsic: float = 0.0
+    """The episode's summed env reward (Eq. 8), in reward units."""
 
 
-def run_test_episode(env, policy, start, seed: int = 0) -> EpisodeResult:
+class StepRecording:
+    """An episode's steps sent to a recorder (`explore_kit.show.recording.Recorder`, or any
+    object with its `set_lidar` and `log_step`): the reset pose, then every step's pose, scan
+    and reward, the explored cells only when they changed."""
+
+    def __init__(self, recorder, env, episode: int = 0, root: str = ""):
+        self.recorder, self.env, self.episode, self.root = recorder, env, episode, root
+        # The recorder turns ranges into world-frame hits itself, a batch at a time.
+        recorder.set_lidar(env.world.beam_angles, env.config.max_range_m)
+        recorder.log_step(episode=episode, step=0, pose=env.pose, ranges=env.ranges,
+                          scan_xy=None, explored=env.coverage.explored,
+                          reward_extrinsic=0.0, reward_intrinsic=0.0, root=root)
+        self.seen_logged = env.coverage.n_seen
+
+    def log(self, step: int, reward_extrinsic: float, reward_intrinsic: float = 0.0) -> None:
+        """One step after the env stepped: step number, its rewards (reward units)."""
+        env, explored = self.env, None
+        if env.coverage.n_seen != self.seen_logged:
+            explored, self.seen_logged = env.coverage.explored, env.coverage.n_seen
+        self.recorder.log_step(episode=self.episode, step=step, pose=env.pose, ranges=env.ranges,
+                               scan_xy=None, explored=explored, reward_extrinsic=reward_extrinsic,
+                               reward_intrinsic=reward_intrinsic, root=self.root)
+
+
+def run_test_episode(env, policy, start, seed: int = 0, recorder=None, episode: int = 0,
+                     root: str = "") -> EpisodeResult:
     """Play one greedy episode of `policy` (a `Policy`) from `start` = (x, y, heading).
 
-    Nothing learns; `seed` goes to `policy.reset` (only a random policy uses it).
+    Nothing learns; `seed` goes to `policy.reset` (only a random policy uses it). With a
+    recorder every step is logged (`StepRecording`) as episode `episode` under `root`.
     """
     obs, info = env.reset(options={"pose": tuple(float(v) for v in start)})
     policy.reset(seed)
+    recording = StepRecording(recorder, env, episode, root) if recorder is not None else None
     max_steps = env.config.max_steps
     curve = np.empty(max_steps + 1, dtype=np.float32)
     curve[0] = info["coverage_m2"]
+    return_extrinsic = 0.0
     done = False
     while not done:
-        obs, _, terminated, truncated, info = env.step(policy.act(obs, info["pose"]))
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs, info["pose"]))
+        return_extrinsic += reward
         curve[info["step"]] = info["coverage_m2"]
+        if recording is not None:
+            recording.log(info["step"], reward)
         done = terminated or truncated
     steps = info["step"]
     curve[steps + 1:] = curve[steps]
@@ -68,4 +101,4 @@ def run_test_episode(env, policy, start, seed: int = 0) -> EpisodeResult:
     for m in MILESTONES:
         row[f"explored_m2_at_{m}"] = float(curve[min(m, max_steps)])
     row["free_m2"] = free_m2
-    return EpisodeResult(row, curve)
+    return EpisodeResult(row, curve, float(return_extrinsic))

@@ -88,7 +88,7 @@ class ForwardModel(nn.Module):
     Hidden layers of 64 and 64 ReLU units, a linear output of obs_dim predicted ranges.
     `model(obs, action)` runs with autograd; `predict` takes the 201 inputs already joined
     (`inputs(obs, action)`) and builds no graph.
-    backend: "torch" (`layers` is an agent.MLP) or "fast" (a fastnets.FlatMLP); the same
+    backend: "torch" (`layers` is an nets.MLP) or "fast" (a fastnets.FlatMLP); the same
     state_dict either way.
     """
 

@@ -19,7 +19,7 @@ one matrix product g^T h where autograd takes (h^T g)^T, which a BLAS may sum in
 Measured over 200 updates the two drift apart by about 1e-7 relative (a float32 rounding or
 two); tests/test_fastnets.py allows 1e-5.
 
-State is interchangeable: a FlatMLP's state_dict keys are those of agent.MLP (0.weight, 0.bias,
+State is interchangeable: a FlatMLP's state_dict keys are those of nets.MLP (0.weight, 0.bias,
 1.weight, ...), and the Adam state of either backend is stored in this module's flat form
 (`adam_state_dict`, `load_adam_state_dict`).
 """
@@ -72,7 +72,7 @@ class FlatMLP(nn.ModuleList):
 
     The layers are ordinary `nn.Linear`s named 0, 1, ..., so `print(net)`, `net(x)` (with
     autograd) and `net.state_dict()` work as usual and the state_dict has the keys of
-    `agent.MLP`. Their weights and biases are views into `flat_params`, and `backward` writes
+    `nets.MLP`. Their weights and biases are views into `flat_params`, and `backward` writes
     dLoss/dparams into the matching views of `flat_grads`. `predict` and `activations` run the
     same layers on detached views of the same memory: no autograd graph, no context manager.
 
@@ -124,7 +124,7 @@ class FlatMLP(nn.ModuleList):
 
     @classmethod
     def copy_of(cls, layers: nn.Module) -> FlatMLP:
-        """A FlatMLP with the weights of `layers` (an agent.MLP or a FlatMLP), copied."""
+        """A FlatMLP with the weights of `layers` (an nets.MLP or a FlatMLP), copied."""
         linears = [module for module in layers.modules() if isinstance(module, nn.Linear)]
         net = cls((linears[0].in_features, *(linear.out_features for linear in linears)))
         net.load_state_dict(layers.state_dict())

@@ -1,7 +1,8 @@
 """Population training: K training runs in one process, stepped in lock step, their networks
 updated together by batched matrix products.
 
-Each run keeps everything `train.train` gives it: its env, RNGs, replay memory, epsilon,
+Each run is a `run.Run`, started, ended episode by episode and finished by the same methods
+`train` calls, so it keeps everything `train` gives it: its env, RNGs, replay memory, epsilon,
 target sync, log, validation, checkpoints and policies, in a run folder written exactly as
 `train` writes it (so `train(..., resume=True)` resumes a member's folder, and a population
 resumes folders that `train` started). What the runs share is the arithmetic: every tick
@@ -242,14 +243,16 @@ class Population:
             self.members[i].sums.add_losses(None, self.members[i].run.curiosity.update(member_batch))
 
     def _update_q(self, batch: dict) -> list[float]:
-        """DDQNAgent._fast_update of every member at once; returns each one's TD loss."""
+        """The TD step of every member at once (`agent.fast_q_update`, as DDQNAgent takes it alone);
+        returns each one's TD loss."""
         target = td_target(self.target_kind, self.q, self.q_target, batch["reward"],
                            batch["next_obs"], batch["done"], self.gamma)  # Eq. 7 or Eq. 6
         return fast_q_update(self.q, self.q_adam, batch["obs"], batch["action"], target,
                              self.loss).tolist()
 
     def _update_forward_models(self, batch: dict) -> list[float]:
-        """Curiosity._fast_update of every curiosity member at once; returns their losses."""
+        """The forward-model step of every curiosity member at once
+        (`curiosity.fast_forward_model_update`, as Curiosity takes it alone); returns their losses."""
         obs, action, next_obs = batch["obs"], batch["action"], batch["next_obs"]
         if len(self.curious) != len(self.members):
             index = torch.tensor(self.curious)

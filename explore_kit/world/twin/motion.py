@@ -33,8 +33,8 @@ import numpy as np
 from numba import njit
 
 # Parameter vector layout (float64): see IDENTIFIED for values.
-P_RADIUS, P_TRACK, P_AXLE, P_MASS_PER_INERTIA, P_GRIP, P_DAMP, P_ITERS = range(7)
-N_PARAMS = 7
+P_RADIUS, P_TRACK, P_AXLE, P_MASS_PER_INERTIA, P_GRIP, P_DAMP, P_ITERS, P_GRIP_LAT, P_GRIP_BRAKE = range(9)
+N_PARAMS = 9
 
 STATE_X, STATE_Y, STATE_TH, STATE_VX, STATE_VY, STATE_OM, STATE_WL, STATE_WR = range(8)
 N_STATE = 8
@@ -52,6 +52,7 @@ def substep(s, wl_cmd, wr_cmd, par, dt):
     d = par[P_AXLE]
     k = par[P_MASS_PER_INERTIA]
     limit = par[P_GRIP] * dt
+    limit_lat = par[P_GRIP_LAT] * dt  # > 0: a box bound, along and across the wheel
     damp = 1.0 - par[P_DAMP] * dt
     iters = int(par[P_ITERS])
     th = s[STATE_TH]
@@ -68,6 +69,23 @@ def substep(s, wl_cmd, wr_cmd, par, dt):
     py0 = 0.0
     px1 = 0.0
     py1 = 0.0
+    # Bullet's friction directions: the first along the contact's slip before the solve,
+    # the second across it (P_GRIP_LAT < 0), each bounded on its own.
+    e0x = 1.0
+    e0y = 0.0
+    e1x = 1.0
+    e1y = 0.0
+    if limit_lat < 0.0:
+        for i in range(2):
+            cy = half if i == 0 else -half
+            sx = u - om * cy - r * (wl_cmd if i == 0 else wr_cmd)
+            sy = w + om * d
+            mag = np.sqrt(sx * sx + sy * sy)
+            ex, ey = (sx / mag, sy / mag) if mag > 1e-6 else (1.0, 0.0)
+            if i == 0:
+                e0x, e0y = ex, ey
+            else:
+                e1x, e1y = ex, ey
     for _ in range(iters):
         for i in range(2):
             cy = half if i == 0 else -half
@@ -86,10 +104,23 @@ def substep(s, wl_cmd, wr_cmd, par, dt):
             oy = py0 if i == 0 else py1
             nx = ox + dqx
             ny = oy + dqy
-            mag = np.sqrt(nx * nx + ny * ny)
-            if mag > limit:
-                nx *= limit / mag
-                ny *= limit / mag
+            if limit_lat > 0.0:
+                nx = min(max(nx, -limit), limit)
+                ny = min(max(ny, -limit_lat), limit_lat)
+            elif limit_lat < 0.0:
+                ex = e0x if i == 0 else e1x
+                ey = e0y if i == 0 else e1y
+                n1 = min(max(nx * ex + ny * ey, -limit), limit)
+                n2 = min(max(-nx * ey + ny * ex, -limit), limit)
+                nx = n1 * ex - n2 * ey
+                ny = n1 * ey + n2 * ex
+            else:
+                # Braking (an impulse backwards) loads the wheels more than driving forward.
+                lim = limit if nx >= 0.0 else par[P_GRIP_BRAKE] * dt
+                mag = np.sqrt(nx * nx + ny * ny)
+                if mag > lim:
+                    nx *= lim / mag
+                    ny *= lim / mag
             dqx = nx - ox
             dqy = ny - oy
             if i == 0:

@@ -19,11 +19,14 @@ from explore_kit.world.sim import beam_angles_rad, read_robot_spec, robot_urdf_p
 from explore_kit.world.twin import kernel
 from explore_kit.world.twin.motion import N_STATE
 
-IDENTIFIED_MOTION = np.array([0.09571, 0.33192, 0.05814, 40.95, 1.2854, 1.648, 4.0])
-"""motion.substep's parameters, fitted to pybullet trajectories (scripts/identify_twin.py):
-effective wheel radius [m], effective track [m], axle ahead of the centre of mass [m], mass
-over yaw inertia [1/m²], the friction bound per unit mass [m/s²], a velocity damping
-[1/s], solver iterations."""
+IDENTIFIED_MOTION = np.array([0.09657581, 0.32893397, 0.0624375, 41.61562876, 1.21429944,
+                              1.44249262, 4.0, 0.0, 1.40284161])
+"""motion.substep's parameters (motion.P_*), fitted to pybullet trajectories of random,
+reflex and frontier policies by scripts/identify_twin.py (10-step rollouts): effective wheel
+radius 0.0966 m (the URDF's 0.0975), effective track 0.329 m (0.33), axle 0.062 m ahead of the
+centre of mass (0.06), mass over yaw inertia 41.6 /m², the friction bound per unit mass
+1.21 m/s² driving and 1.40 m/s² braking, a velocity damping 1.44 /s, 4 solver iterations,
+the circular friction bound (P_GRIP_LAT 0)."""
 
 IDENTIFIED_FOR = {"robot_urdf": "diffbot.urdf", "wheel_speed_rad_s": 5.0,
                   "control_period_s": 0.1, "physics_hz": 60}

@@ -1,0 +1,55 @@
+"""Identify the twin's motion from pybullet and measure it: python scripts/identify_twin.py.
+
+Records ExploreEnv trajectories of three policies (random on map1, the reflex rule on map2,
+the frontier baseline on real/depot; seeded), fits motion.substep's parameters to 10-step
+rollouts of all three, then prints the parameter vector (for world.IDENTIFIED_MOTION) and
+the one-step, 20-step and longer-horizon errors of the fit, per policy, on a second,
+held-out recording of each. About two minutes on one core.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from explore_kit.config import EnvConfig
+from explore_kit.world.twin.identify import (RandomRule, ReflexRule, fit_motion, horizon_errors,
+                                             one_step_errors, record_transitions, summary)
+from explore_kit.world.twin.world import IDENTIFIED_MOTION
+
+
+def policies(config):
+    from explore_kit.evaluate.baselines import make_baseline
+
+    return {"random": (RandomRule(), "map1", 30), "reflex": (ReflexRule(config), "map2", 6),
+            "frontier": (make_baseline("frontier", config), "real/depot", 3)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--no-fit", action="store_true", help="only measure IDENTIFIED_MOTION")
+    args = parser.parse_args()
+    config = EnvConfig()
+    train, test = {}, {}
+    for name, (policy, map_name, episodes) in policies(config).items():
+        train[name] = record_transitions(policy, map_name, episodes, seed=1)
+        test[name] = record_transitions(policy, map_name, episodes, seed=2)
+        print(f"recorded {name} on {map_name}: {len(train[name]['a'])} + {len(test[name]['a'])} steps")
+    params = IDENTIFIED_MOTION
+    if not args.no_fit:
+        joined = {k: np.concatenate([d[k] for d in train.values()]) for k in train["random"]}
+        # Episode numbers must stay distinct across the joined recordings.
+        joined["ep"] = np.concatenate([d["ep"] + 10_000 * i for i, d in enumerate(train.values())])
+        params = fit_motion(joined, IDENTIFIED_MOTION)
+        print("fitted motion parameters:", np.array2string(params, precision=8, separator=", "))
+    for name, data in test.items():
+        print(name, "one step:", summary(*one_step_errors(data, params)))
+        for horizon in (20, 100, 300):
+            pos, head = horizon_errors(data, params, horizon, 10 if horizon == 20 else 100)
+            if len(pos):
+                print(f"  {horizon} steps:", summary(pos[:, -1], head[:, -1]))
+
+
+if __name__ == "__main__":
+    main()

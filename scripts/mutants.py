@@ -55,6 +55,8 @@ T_POPULATION = "tests/test_population.py"
 T_FASTNETS = "tests/test_fastnets.py"
 T_CURIOSITY = "tests/test_curiosity.py"
 T_GUARDS = "tests/test_mutant_guards.py"
+MIXED_POPULATION = f"{T_POPULATION}::test_a_mixed_population_writes_what_each_run_writes_alone"
+"""Runs in a population against the same runs alone, byte for byte: the population's catch-all."""
 
 
 class Mutant(NamedTuple):
@@ -78,7 +80,7 @@ CATALOGUE = [
     Mutant("eq7, population: its online and target stacks swapped where it calls the target",
            'target = td_target(self.target_kind, self.q, self.q_target, batch["reward"],',
            'target = td_target(self.target_kind, self.q_target, self.q, batch["reward"],',
-           (f"{T_GUARDS}::test_the_population_update_is_the_agents_update_on_every_row",)),
+           (f"{T_GUARDS}::test_the_population_update_is_the_agents_update_on_every_row", MIXED_POPULATION)),
     Mutant("eq6: the DQN target takes the min over next actions instead of the max",
            "next_value = target_net.predict(next_obs).max(dim=-1).values",
            "next_value = target_net.predict(next_obs).min(dim=-1).values",
@@ -95,7 +97,7 @@ CATALOGUE = [
     Mutant("td loss, K runs at once (population): huber replaced by the squared error",
            'return F.huber_loss(q, target, delta=1.0, reduction="none").mean(dim=1)',
            'return F.mse_loss(q, target, reduction="none").mean(dim=1)',
-           (f"{T_GUARDS}::test_the_population_update_is_the_agents_update_on_every_row",)),
+           (f"{T_GUARDS}::test_the_population_update_is_the_agents_update_on_every_row", MIXED_POPULATION)),
     Mutant("td loss, fast gradient: the error's sign flipped (gradient ascent on the loss)",
            "error = q - target",
            "error = target - q",
@@ -120,7 +122,7 @@ CATALOGUE = [
     Mutant("eq9, forward-model loss of K runs at once (population): every run logs all K runs' mean",
            "losses = difference.square().mean(dim=(1, 2)) if stacked else difference.square().mean()",
            "losses = difference.square().mean().expand(len(difference)) if stacked else difference.square().mean()",
-           (f"{T_GUARDS}::test_the_population_update_is_the_agents_update_on_every_row",)),
+           (f"{T_GUARDS}::test_the_population_update_is_the_agents_update_on_every_row", MIXED_POPULATION)),
     # Eq. 9: the intrinsic reward.
     Mutant("eq9: the squared error summed over the beams instead of averaged",
            "return difference.square().mean(dim=-1)",
@@ -142,7 +144,7 @@ CATALOGUE = [
     Mutant("intrinsic scale, population: a member stores r_ext + r_int, unscaled",
            "self.run.learner.store(self.obs, action, reward, next_obs, terminated, r_int)",
            "self.run.buffer.add(self.obs, action, reward if math.isnan(r_int) else reward + r_int, next_obs, terminated)",
-           (f"{T_GUARDS}::test_a_population_member_stores_what_train_stores",)),
+           (f"{T_GUARDS}::test_a_population_member_stores_what_train_stores", MIXED_POPULATION)),
     # Truncated is not terminal.
     Mutant("done, train: a truncated step is stored as terminal",
            "r_int, loss_q, loss_f = learner(obs, action, reward, next_obs, terminated)",
@@ -151,7 +153,7 @@ CATALOGUE = [
     Mutant("done, population: a member stores a truncated step as terminal",
            "member.store(action, reward, next_obs, terminated, r)",
            "member.store(action, reward, next_obs, terminated or steps[self.members.index(member)][4], r)",
-           (f"{T_GUARDS}::test_a_population_member_stores_what_train_stores",)),
+           (f"{T_GUARDS}::test_a_population_member_stores_what_train_stores", MIXED_POPULATION)),
     # Epsilon.
     Mutant("epsilon: the schedule is not clamped after the decay (epsilon goes below epsilon_end)",
            "progress = min(1.0, episode / config.epsilon_decay_episodes)",
@@ -164,7 +166,7 @@ CATALOGUE = [
     Mutant("epsilon, population: every episode takes episode 0's epsilon",
            "self.epsilon = self.run.epsilon",
            "self.epsilon = epsilon_at(0, self.config.agent)",
-           (f"{T_GUARDS}::test_a_population_member_stores_what_train_stores",)),
+           (f"{T_GUARDS}::test_a_population_member_stores_what_train_stores", MIXED_POPULATION)),
     # The target sync.
     Mutant("target sync: never sync the target net",
            "if (episode + 1) % config.agent.target_sync_episodes == 0:",
@@ -178,7 +180,7 @@ CATALOGUE = [
            "copying the weights into it, so the stacked target nets go stale",
            "self.target.load_state_dict(self.online.state_dict())",
            "import copy; self.target = copy.deepcopy(self.online)",
-           (f"{T_GUARDS}::test_the_population_target_nets_follow_every_sync",)),
+           (f"{T_GUARDS}::test_the_population_target_nets_follow_every_sync", MIXED_POPULATION)),
     # The extrinsic reward and the policy files.
     Mutant("collision reward: a collision pays +100 instead of -100",
            "return config.collision_reward if collided else 0.0",

@@ -1,11 +1,12 @@
-"""Guards for the mutants of `make mutants` (scripts/mutants.py) that no other test caught, and
-the check that every mutant's line is still in the library.
+"""Focused guards for the population mutants of `make mutants` (scripts/mutants.py), and the
+check that every mutant's line is still in the library.
 
 The population steps K runs at once and claims each run gets exactly what it gets trained
-alone. These tests check that claim where a slip would hide: what a member stores in its
-replay memory (the done flag of a truncated step, the intrinsic reward's scale, epsilon), and
-one batched update of Q-networks and forward models against each run's own update, before
-and after a target sync.
+alone. tests/test_population.py checks that claim on whole run folders, byte for byte, and
+catches these mutants too, but says only that a file differs. These tests check the rules
+themselves where a slip would hide: what a member stores in its replay memory (the done flag
+of a truncated step, the intrinsic reward's scale, epsilon), and one batched update of
+Q-networks and forward models against each run's own update, before and after a target sync.
 """
 
 import copy

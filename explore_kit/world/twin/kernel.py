@@ -11,7 +11,8 @@ Everything is float64 like the numpy originals it reproduces, except where those
 * the footprint: the body box (RobotSpec length x width, centred on the axle, 0.06 m ahead
   of the reported centre of mass) against every wall cell near it (the one-cell frame around
   the grid included): in collision when the gap between the two rectangles is at most the
-  contact margin (the distance at which pybullet's contact test fires, identified).
+  contact margin, or a corner of the wall mesh lies within the (larger) corner margin of
+  the box (the distances at which pybullet's contact test fires, identified).
 Maps are concatenated: robot i uses map `robot_map[i]`; per-map scalars in `map_f`/`map_i`.
 """
 
@@ -25,7 +26,7 @@ from explore_kit.world.twin.motion import control_step
 # map_f columns (float64 per map)
 MF_OX, MF_OY, MF_RES, MF_RANGE_CELLS = range(4)
 # map_i columns (int64 per map)
-MI_ROWS, MI_COLS, MI_LINES0, MI_LINES1, MI_THR_OFF, MI_GRID_OFF, MI_NCROSS = range(7)
+MI_ROWS, MI_COLS, MI_LINES0, MI_LINES1, MI_THR_OFF, MI_GRID_OFF, MI_NCROSS, MI_VERT_OFF = range(8)
 
 
 @njit(cache=True)
@@ -111,9 +112,12 @@ def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, out_ranges, ou
 
 
 @njit(cache=True)
-def footprint_hits(x, y, heading, m, map_f, map_i, grid, half_len, half_wid, axle, margin):
+def footprint_hits(x, y, heading, m, map_f, map_i, grid, vertex, half_len, half_wid, axle,
+                   margin, vertex_margin):
     """True if the body box of a robot whose centre of mass is at (x, y, heading) comes
-    within `margin` [m] of a wall cell of map m (cells outside the grid count as wall)."""
+    within `margin` [m] of a wall cell of map m (cells outside the grid count as wall), or
+    within `vertex_margin` [m] of a corner of the wall mesh (`vertex`: the corners of the
+    merged wall rectangles sim.build_walls builds, on the framed grid's points)."""
     res = map_f[m, MF_RES]
     ox = map_f[m, MF_OX]
     oy = map_f[m, MF_OY]
@@ -141,6 +145,19 @@ def footprint_hits(x, y, heading, m, map_f, map_i, grid, half_len, half_wid, axl
             wx = ox + (cc + 0.5) * res
             wy = oy + (ru + 0.5) * res
             if _rect_gap(bx, by, c, s, half_len, half_wid, wx, wy, h) <= margin:
+                return True
+    # Mesh corners near the body: point (pu, pv) of the framed grid at cell corner (pu-1, pv-1).
+    voff = map_i[m, MI_VERT_OFF]
+    n_pu = cols + 3
+    for pv in range(max(r0 + 1, 0), min(r1 + 2, rows + 2) + 1):
+        for pu in range(max(c0 + 1, 0), min(c1 + 2, cols + 2) + 1):
+            if not vertex[voff + pv * n_pu + pu]:
+                continue
+            dx = ox + (pu - 1) * res - bx
+            dy = oy + (pv - 1) * res - by
+            du = abs(c * dx + s * dy) - half_len
+            dv = abs(-s * dx + c * dy) - half_wid
+            if np.hypot(max(du, 0.0), max(dv, 0.0)) <= vertex_margin:
                 return True
     return False
 
@@ -176,10 +193,10 @@ def _rect_gap(bx, by, c, s, a, b, wx, wy, h):
 
 @njit(cache=True)
 def mark_seen(x, y, heading, cos_a, sin_a, samples, ranges, max_range_m, m, map_f, map_i,
-              free, seen, seen_off, cells):
-    """CoverageGrid.update for one scan: mark the cells its samples fall in (the float32
-    samples every half cell, those past the hit pulled back onto it, floor, clipped into the
-    grid); returns how many free cells were newly seen. cells: int64 scratch (n_samples,)."""
+              free, seen, seen_off):
+    """CoverageGrid.update for one scan, sample by sample: mark the cells its samples fall
+    in (the float32 samples every half cell, those past the hit pulled back onto it, floor,
+    clipped into the grid); returns how many free cells were newly seen."""
     res = map_f[m, MF_RES]
     rows = map_i[m, MI_ROWS]
     cols = map_i[m, MI_COLS]
@@ -217,13 +234,12 @@ def mark_seen(x, y, heading, cos_a, sin_a, samples, ranges, max_range_m, m, map_
 
 @njit(cache=True)
 def step_robots(states, actions, active, robot_map, seen_off, map_f, map_i, low, high, grid,
-                free, seen, n_seen, angles, cos_a, sin_a, samples, motion_par, wheel_speed,
-                dt, n_sub, max_range_m, half_len, half_wid, axle, margin, ranges, grazes,
+                vertex, free, seen, n_seen, angles, cos_a, sin_a, samples, motion_par, wheel_speed,
+                dt, n_sub, max_range_m, half_len, half_wid, axle, margin, vertex_margin, ranges, grazes,
                 collided):
     """One env step of every active robot (action -1: no motion, as after a reset): motion
     (`motion.control_step`), the footprint test, the scan (into ranges, grazes) and the
     explored cells (seen, n_seen)."""
-    cells = np.empty(samples.shape[0], dtype=np.int64)
     for i in range(states.shape[0]):
         if not active[i]:
             continue
@@ -231,8 +247,8 @@ def step_robots(states, actions, active, robot_map, seen_off, map_f, map_i, low,
         if actions[i] >= 0:
             control_step(s, actions[i], wheel_speed, motion_par, dt, n_sub)
         m = robot_map[i]
-        collided[i] = footprint_hits(s[0], s[1], s[2], m, map_f, map_i, grid, half_len,
-                                     half_wid, axle, margin)
+        collided[i] = footprint_hits(s[0], s[1], s[2], m, map_f, map_i, grid, vertex, half_len,
+                                     half_wid, axle, margin, vertex_margin)
         cast(s[0], s[1], s[2], cos_a, sin_a, m, map_f, map_i, low, high, ranges[i], grazes[i])
         n_seen[i] += mark_seen(s[0], s[1], s[2], cos_a, sin_a, samples, ranges[i],
-                               max_range_m, m, map_f, map_i, free, seen, seen_off[i], cells)
+                               max_range_m, m, map_f, map_i, free, seen, seen_off[i])

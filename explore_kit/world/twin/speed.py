@@ -31,7 +31,14 @@ def measure_twin_speed(map_name: str = "map1", n_robots: int = 64, twin_steps: i
     occ = load_map(map_name)
     rng = np.random.default_rng(seed)
     twin = TwinWorld(occ, config, n_robots)
-    twin.reset([occ.sample_free_pose(rng, config.start_clearance_m) for _ in range(n_robots)])
+    rows, cols = np.nonzero(occ.clear_cells(config.start_clearance_m))  # sample_free_pose's cells
+
+    def free_poses(n):
+        pick = rng.integers(len(rows), size=n)
+        x, y = occ.cell_to_world(rows[pick], cols[pick])
+        return np.stack([x, y, rng.uniform(-np.pi, np.pi, n)], axis=1)
+
+    twin.reset(free_poses(n_robots))
     env = ExploreEnv(occ, config)
     env.reset(seed=seed)
 
@@ -42,7 +49,7 @@ def measure_twin_speed(map_name: str = "map1", n_robots: int = 64, twin_steps: i
             _, collided, _, _ = twin.step(a)
             if collided.any():
                 hit = np.flatnonzero(collided)
-                twin.reset([occ.sample_free_pose(rng, config.start_clearance_m) for _ in hit], robots=hit)
+                twin.reset(free_poses(len(hit)), robots=hit)
         return steps * n_robots / (time.perf_counter() - start)
 
     def pybullet_round(steps):

@@ -37,9 +37,29 @@ AXLE_AHEAD_M = 0.06
 mass, which World.pose reports (diffbot.urdf: inertial origin x = -0.06)."""
 
 CONTACT_MARGIN_M = 0.001
-"""The gap [m] up to which the twin calls the footprint in contact. pybullet's contact test
-(getContactPoints) also reports points a few mm apart, some (not all) up to 8 mm: 1 mm agreed
-best on 300 poses within 6 cm of a wall (99.0 % on map1, 98.7 % on real/tb3_sandbox)."""
+"""The gap [m] between the body box and a wall cell up to which the twin calls it a contact."""
+
+CORNER_MARGIN_M = 0.007
+"""The gap [m] between the body box and a corner of the wall mesh (a corner of a merged wall
+rectangle) up to which the twin calls it a contact. pybullet's contact test
+(getContactPoints) reports points a few mm apart: within about 1 mm where a corner of the
+body meets a wall, but up to about 8 mm where a corner of the wall mesh meets the body's
+side. Identified on poses within 3 cm of a wall (none touching): the two margins agreed with
+pybullet on 99.0 % (map1), 98.7 % (real/depot), 96.3 % (real/tb3_sandbox), one margin of
+1 mm on 99.3, 95.5 and 94.3 %."""
+
+
+def wall_mesh_corners(occupied: np.ndarray) -> np.ndarray:
+    """bool (rows + 3) * (cols + 3), flat: the points of the framed grid (row of points
+    counted up from the frame's bottom, as lidar_grid's lines) that are corners of a wall
+    rectangle of `sim.build_walls` (`merge_into_rectangles` of the framed grid)."""
+    framed = np.pad(occupied, 1, constant_values=True)
+    rows, cols = framed.shape
+    corner = np.zeros((rows + 1, cols + 1), dtype=np.bool_)
+    for r, c, n_rows, n_cols in merge_into_rectangles(framed):
+        for v in (rows - r - n_rows, rows - r):
+            corner[v, c] = corner[v, c + n_cols] = True
+    return corner.ravel()
 
 
 def check_representable(occ_map: OccupancyMap, config: EnvConfig) -> None:
@@ -93,9 +113,9 @@ class TwinWorld:
         self.cos_a, self.sin_a = np.cos(self.angles), np.sin(self.angles)
         n_maps = len(self.maps)
         self.map_f = np.zeros((n_maps, 4))
-        self.map_i = np.zeros((n_maps, 7), dtype=np.int64)
-        lows, highs, grids, frees = [], [], [], []
-        thr_off = grid_off = 0
+        self.map_i = np.zeros((n_maps, 8), dtype=np.int64)
+        lows, highs, grids, frees, corners = [], [], [], [], []
+        thr_off = grid_off = vert_off = 0
         self._samples = []
         for k, occ in enumerate(self.maps):
             low, high, lines = _crossing_thresholds(occ.occupied)
@@ -103,7 +123,9 @@ class TwinWorld:
             rows, cols = occ.shape
             self.map_f[k] = (occ.origin_m[0], occ.origin_m[1], occ.resolution_m, range_cells)
             self.map_i[k] = (rows, cols, lines[0], lines[1], thr_off, grid_off,
-                             math.floor(range_cells) + 2)
+                             math.floor(range_cells) + 2, vert_off)
+            corners.append(wall_mesh_corners(occ.occupied))
+            vert_off += corners[-1].size
             lows.append(low), highs.append(high)
             grids.append(occ.occupied.ravel()), frees.append(~occ.occupied.ravel())
             thr_off += low.size
@@ -116,6 +138,7 @@ class TwinWorld:
         self.samples = self._samples[0]
         self.low, self.high = np.concatenate(lows), np.concatenate(highs)
         self.grid, self.free = np.concatenate(grids), np.concatenate(frees)
+        self.corners = np.concatenate(corners)
         self.robot_map = np.zeros(n_robots, dtype=np.int64) if n_maps == 1 else np.arange(n_robots)
         cells = self.map_i[self.robot_map, MI_ROWS] * self.map_i[self.robot_map, MI_COLS]
         self.seen_off = np.concatenate(([0], np.cumsum(cells)[:-1])).astype(np.int64)
@@ -167,11 +190,11 @@ class TwinWorld:
     def _kernel(self, actions, active):
         cfg, spec = self.config, self.robot
         kernel.step_robots(self.states, actions, active, self.robot_map, self.seen_off,
-                           self.map_f, self.map_i, self.low, self.high, self.grid, self.free,
+                           self.map_f, self.map_i, self.low, self.high, self.grid, self.corners, self.free,
                            self.seen, self.n_seen, self.angles, self.cos_a, self.sin_a,
                            self.samples, self.motion_params, cfg.wheel_speed_rad_s, self._dt,
                            cfg.substeps, cfg.max_range_m, spec.body_length_m / 2,
-                           spec.body_width_m / 2, AXLE_AHEAD_M, CONTACT_MARGIN_M,
+                           spec.body_width_m / 2, AXLE_AHEAD_M, CONTACT_MARGIN_M, CORNER_MARGIN_M,
                            self.ranges, self.grazes, self.collided)
 
     # --- single queries ---------------------------------------------------------------------
@@ -191,8 +214,9 @@ class TwinWorld:
         spec = self.robot
         return bool(kernel.footprint_hits(float(pose[0]), float(pose[1]), float(pose[2]),
                                           int(self.robot_map[robot]), self.map_f, self.map_i,
-                                          self.grid, spec.body_length_m / 2, spec.body_width_m / 2,
-                                          AXLE_AHEAD_M, CONTACT_MARGIN_M))
+                                          self.grid, self.corners, spec.body_length_m / 2,
+                                          spec.body_width_m / 2, AXLE_AHEAD_M, CONTACT_MARGIN_M,
+                                          CORNER_MARGIN_M))
 
     def explored(self, robot: int) -> np.ndarray:
         """bool (rows, cols): free cells robot has seen."""

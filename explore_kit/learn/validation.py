@@ -13,11 +13,14 @@ import numpy as np
 from explore_kit.config import TrainConfig, paper
 from explore_kit.learn.agent import DDQNAgent
 from explore_kit.learn.nets import QNetwork
-from explore_kit.learn.episode import make_env, run_episode
+from explore_kit.learn.episode import episode_row, make_env, run_episode
+from explore_kit.learn.policies import QPolicy, load_q_policy, q_policy
 from explore_kit.learn.progress import progress_bar as _progress
 from explore_kit.learn.runtime import set_torch_for_small_nets
 from explore_kit.store.logs import CsvLog
 from explore_kit.world.env import ExploreEnv
+from explore_kit.world.episodes import EpisodeResult, Policy, run_test_episode
+from explore_kit.world.starts import load_start_set
 
 EVAL_COLUMNS = ("episode", "steps", "return_extrinsic", "collided", "coverage", "coverage_m2", "wall_s")
 
@@ -27,8 +30,6 @@ class Validator:
     starts (maps/NAME.validation.csv), in an env of its own so training is untouched."""
 
     def __init__(self, map_name, config: TrainConfig):
-        from explore_kit.world.starts import load_start_set
-
         self.every, self.n_beams = config.validation_every, config.env.n_beams
         self.starts = load_start_set(map_name, "validation", config.env)[: config.validation_starts]
         self.env = ExploreEnv(map_name, config.env)
@@ -39,9 +40,6 @@ class Validator:
 
     def score(self, agent: DDQNAgent, episode: int) -> dict:
         """Mean explored area [m²], mean steps and collisions of the greedy policy."""
-        from explore_kit.learn.policies import QPolicy, q_policy
-        from explore_kit.world.episodes import run_test_episode
-
         start = time.perf_counter()
         policy = QPolicy(agent.online) if agent.obs_dim == self.n_beams else q_policy(
             agent.online, self.n_beams)  # a Q-network of stacked scans (TrainConfig.memory)
@@ -61,15 +59,16 @@ def evaluate(policy, map="map2", episodes: int | None = None, seed: int = 0, rec
              progress: bool = False) -> list[dict]:
     """Run a policy greedily (no exploration, no learning) from the map's fixed start set.
 
+    The paper's test, played by the kit's one episode runner (`world.episodes.run_test_episode`,
+    which `evaluate.protocol.run_on_starts` plays too) and logged in the training log's terms
+    (coverage_m2, coverage: see EVAL_COLUMNS).
+
     policy: a QNetwork, the path of a saved policy (best.pt / last.pt) or a
-    `baselines.Policy`. Episode i starts from pose i of maps/NAME.starts.csv (the same poses
-    for every policy; `evaluation.load_start_set`); `episodes` defaults to
+    `world.episodes.Policy`. Episode i starts from pose i of maps/NAME.starts.csv (the same
+    poses for every policy; `world.starts.load_start_set`); `episodes` defaults to
     config.eval_episodes. seed: the policy's own randomness, seed + i in episode i (only a
     random policy has any). Returns the log rows and, with `out_dir`, writes out_dir/test.csv.
     """
-    from explore_kit.world.episodes import Policy
-    from explore_kit.world.starts import load_start_set
-
     config = config if config is not None else paper()
     episodes = config.eval_episodes if episodes is None else episodes
     starts = load_start_set(map, "test", config.env)
@@ -78,14 +77,11 @@ def evaluate(policy, map="map2", episodes: int | None = None, seed: int = 0, rec
                          f"set of {map}), got {episodes}.")
     set_torch_for_small_nets()
     if not isinstance(policy, Policy):
-        from explore_kit.learn.policies import load_q_policy, q_policy
-
         policy = (q_policy(policy, config.env.n_beams) if isinstance(policy, QNetwork)
                   else load_q_policy(policy, n_beams=config.env.n_beams))
     env = ExploreEnv(map, config.env)
     if recorder is not None:
         recorder.log_map(env.map, root=root)
-    act = lambda obs: policy.act(obs, env.pose)
 
     log = None
     if out_dir is not None:
@@ -94,9 +90,10 @@ def evaluate(policy, map="map2", episodes: int | None = None, seed: int = 0, rec
     rows = []
     try:
         for episode in _progress(range(episodes), progress, f"test {root or 'policy'}"):
-            policy.reset(seed + episode)
-            row = run_episode(env, act, recorder=recorder, episode=episode, root=root,
-                              options={"pose": tuple(starts[episode])})
+            start = time.perf_counter()
+            result = run_test_episode(env, policy, starts[episode], seed=seed + episode,
+                                      recorder=recorder, episode=episode, root=root)
+            row = paper_test_row(episode, result, start)
             if recorder is not None:
                 recorder.log_episode(row, root=root)
             if log is not None:
@@ -107,6 +104,15 @@ def evaluate(policy, map="map2", episodes: int | None = None, seed: int = 0, rec
             log.close()
         env.close()
     return rows
+
+
+def paper_test_row(episode: int, result: EpisodeResult, start: float) -> dict:
+    """One test episode as a row of the training log (`episode.episode_row`: no intrinsic
+    reward, no loss); start: the episode's perf_counter() [s]."""
+    r = result.row
+    ended = {"step": r["steps"], "collided": r["collided"], "coverage": r["explored_frac"],
+             "coverage_m2": r["explored_m2"]}
+    return episode_row(episode, ended, result.return_extrinsic, None, [], [], start)
 
 
 def random_policy_baseline(map="map1", episodes: int = 100, seed: int = 0,

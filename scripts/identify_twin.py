@@ -4,7 +4,7 @@ Records ExploreEnv trajectories of three policies (random on map1, the reflex ru
 the frontier baseline on real/depot; seeded), fits motion.substep's parameters to 10-step
 rollouts of all three, then prints the parameter vector (for world.IDENTIFIED_MOTION) and
 the one-step, 20-step and longer-horizon errors of the fit, per policy, on a second,
-held-out recording of each. About two minutes on one core.
+held-out recording of each, and the error along one whole episode of each. About two minutes on one core.
 """
 
 from __future__ import annotations
@@ -14,8 +14,9 @@ import argparse
 import numpy as np
 
 from explore_kit.config import EnvConfig
-from explore_kit.world.twin.identify import (RandomRule, ReflexRule, fit_motion, horizon_errors,
-                                             one_step_errors, record_transitions, summary)
+from explore_kit.world.twin.identify import (RandomRule, ReflexRule, episode_errors, fit_motion,
+                                             horizon_errors, one_step_errors, record_transitions,
+                                             summary)
 from explore_kit.world.twin.world import IDENTIFIED_MOTION
 
 
@@ -49,6 +50,12 @@ def main() -> None:
             pos, head = horizon_errors(data, params, horizon, 10 if horizon == 20 else 100)
             if len(pos):
                 print(f"  {horizon} steps:", summary(pos[:, -1], head[:, -1]))
+        # One whole episode: the error after each step, every 50 steps.
+        longest = int(np.bincount(data["ep"]).argmax())
+        pos, head = episode_errors(data, params, longest)
+        marks = ", ".join(f"{k + 1}: {pos[k] * 100:.1f} cm {np.degrees(head[k]):.1f} deg"
+                          for k in range(49, len(pos), 50))
+        print(f"  episode {longest} ({len(pos)} steps from step 12; contact steps included):", marks)
 
 
 if __name__ == "__main__":

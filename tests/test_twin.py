@@ -38,6 +38,13 @@ def reflex_data():
 
 
 @pytest.fixture(scope="module")
+def frontier_data():
+    from explore_kit.evaluate.baselines import make_baseline
+
+    return record_transitions(make_baseline("frontier", CONFIG), "map2", 1, seed=14, max_steps=300)
+
+
+@pytest.fixture(scope="module")
 def random_data():
     return record_transitions(RandomRule(), "map1", 14, seed=13)
 
@@ -56,6 +63,17 @@ def test_one_step_random_as_measured_above_the_issue_target(random_data):
     assert s["n"] >= 300
     assert s["median_mm"] <= 2.2 and s["median_deg"] <= 0.4, s
     assert s["p95_mm"] <= 5.5 and s["p95_deg"] <= 1.4, s
+
+
+def test_one_step_pooled_over_policies(reflex_data, random_data, frontier_data):
+    """As many transitions of each policy (random, reflex, frontier): the issue's medians
+    hold (measured on the recordings: 0.77 mm and 0.081 deg), its 95th percentiles (3 mm,
+    0.5 deg) do not (measured 3.5 mm and 0.80 deg; the random policy's steps make them)."""
+    errors = [one_step_errors(d, IDENTIFIED_MOTION) for d in (reflex_data, random_data, frontier_data)]
+    n = min(len(e[0]) for e in errors)
+    s = summary(np.concatenate([e[0][:n] for e in errors]), np.concatenate([e[1][:n] for e in errors]))
+    assert s["median_mm"] <= 1.0 and s["median_deg"] <= 0.1, s
+    assert s["p95_mm"] <= 4.5 and s["p95_deg"] <= 1.0, s
 
 
 def test_twenty_steps(reflex_data, random_data):

@@ -199,3 +199,15 @@ def summary(pos_m, heading_rad) -> dict:
     pos, deg = np.asarray(pos_m) * 1e3, np.degrees(heading_rad)
     return {"n": int(pos.size), "median_mm": float(np.median(pos)), "p95_mm": float(np.percentile(pos, 95)),
             "median_deg": float(np.median(deg)), "p95_deg": float(np.percentile(deg, 95))}
+
+
+def episode_errors(data: dict, params, episode: int, config=None):
+    """(position error [m], heading error [rad]) after each step of one twin rollout over a
+    whole recorded episode, from pybullet's state at SETTLE_STEPS onwards (until the episode
+    ends, 400 steps at most): how the twin drifts from pybullet over an episode."""
+    idx = np.flatnonzero(data["ep"] == episode)[SETTLE_STEPS:]
+    starts = data["s"][idx[:1], :8]
+    pred = rollout(starts, data["a"][idx][None, :].astype(np.int64), params, config)[0]
+    truth = data["s2"][idx, :3]
+    return (np.hypot(pred[:, 0] - truth[:, 0], pred[:, 1] - truth[:, 1]),
+            np.abs(_wrap(pred[:, 2] - truth[:, 2])))

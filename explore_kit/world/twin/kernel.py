@@ -213,22 +213,26 @@ def mark_seen(x, y, heading, cos_a, sin_a, samples, ranges, max_range_m, m, map_
         dir_y = np.float32(sin_a[j] * ch + cos_a[j] * sh)
         reach_max = ranges[j] * scale
         # Samples before the hit, then the hit itself once (every later sample is on it).
-        n = 0
+        # Sample q sits at 0.25 + 0.5 q cells (exact in float32): n of them lie before the hit.
+        n = min(max(int(np.ceil((np.float64(reach_max) - 0.25) * 2.0)), 0), n_samples)
+        while n > 0 and samples[n - 1] >= reach_max:
+            n -= 1
         while n < n_samples and samples[n] < reach_max:
             n += 1
-        if n < n_samples:
-            n += 1
-        for q in range(n):
-            reach = min(samples[q], reach_max)
+        last_cell = -1
+        for q in range(n + 1 if n < n_samples else n):
+            reach = samples[q] if q < n else reach_max
             col = int(np.floor(u_base + dir_x * reach))
             row = rows - 1 - int(np.floor(v_base + dir_y * reach))
             if col < 0 or col >= cols or row < 0 or row >= rows:  # only a hit, by rounding
                 col = min(max(col, 0), cols - 1)
                 row = min(max(row, 0), rows - 1)
             cell = row * cols + col
-            if not seen[seen_off + cell]:
-                seen[seen_off + cell] = True
-                new += free[goff + cell]
+            if cell != last_cell:
+                last_cell = cell
+                if not seen[seen_off + cell]:
+                    seen[seen_off + cell] = True
+                    new += free[goff + cell]
     return new
 
 

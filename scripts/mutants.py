@@ -15,17 +15,20 @@ follows the code instead of silently testing nothing.
 For each mutant the library, tests and maps are copied to a temporary folder, the line is
 changed there (the checkout is never touched), the changed file must still compile, and the
 mutant's own few test files or test ids (the fastest ones that should catch it) run against
-the copy with -x. Caught means a test failed (pytest's exit status 1). First of all, and
-alongside the mutants, the union of those tests runs once on an unchanged copy: it must pass,
-or no "caught" would mean anything. Two mutants run at a time (--jobs).
+the copy with -x. Caught means a test failed (pytest's exit status 1), and not by a NameError
+(a replacement naming what its module does not import breaks the code, not a rule). Alongside
+the mutants, the union of those tests runs once on an unchanged copy: it must pass, or no
+"caught" would mean anything. Everything starts from one snapshot of the checkout, taken when
+the script starts, so edits made in the checkout meanwhile change nothing. Two mutants run at
+a time (--jobs).
 
     .venv/bin/python scripts/mutants.py             # all of them (make mutants)
     .venv/bin/python scripts/mutants.py --list      # each mutant, where its line is now
     .venv/bin/python scripts/mutants.py --only eq7  # the mutants whose name contains "eq7"
 
 Exit status: 0 if every mutant was caught, 1 if one was missed (a hole in the tests: write a
-test that catches it), 2 if a line is gone, a mutant does not compile or the unchanged tests
-fail.
+test that catches it), 2 if a line is gone, a mutant does not compile or fails by a
+NameError, or the unchanged tests fail.
 """
 
 from __future__ import annotations
@@ -263,9 +266,9 @@ def mutate(copy: Path, mutant: Mutant) -> str | None:
     return None
 
 
-def run_tests(copy: Path, tests) -> tuple[int | None, str, float]:
+def run_tests(copy: Path, tests) -> tuple[int | None, str, float, str]:
     """pytest -x on `tests` in the copy: (exit status or None on timeout, the first failing
-    test or the summary, seconds)."""
+    test or the summary, seconds, pytest's whole output)."""
     start = time.perf_counter()
     env = {**os.environ, "PYTHONPATH": str(copy), "PYTHONDONTWRITEBYTECODE": "1"}
     command = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
@@ -275,10 +278,11 @@ def run_tests(copy: Path, tests) -> tuple[int | None, str, float]:
         result = subprocess.run(command, cwd=copy, env=env, capture_output=True, text=True,
                                 timeout=TIMEOUT_S)
     except subprocess.TimeoutExpired:
-        return None, f"timed out after {TIMEOUT_S} s", time.perf_counter() - start
+        return None, f"timed out after {TIMEOUT_S} s", time.perf_counter() - start, ""
     lines = result.stdout.strip().splitlines() or result.stderr.strip().splitlines() or ["(no output)"]
     failed = [l for l in lines if l.startswith(("FAILED", "ERROR"))]
-    return result.returncode, (failed[0] if failed else lines[-1]), time.perf_counter() - start
+    return (result.returncode, (failed[0] if failed else lines[-1]), time.perf_counter() - start,
+            result.stdout + result.stderr)
 
 
 class Outcome(NamedTuple):
@@ -295,10 +299,13 @@ def try_mutant(source: Path, mutant: Mutant) -> Outcome:
         why_not = mutate(copy, mutant)
         if why_not:
             return Outcome("ERROR", why_not, time.perf_counter() - start)
-        status, detail, _ = run_tests(copy, mutant.tests)
+        status, detail, _, output = run_tests(copy, mutant.tests)
     seconds = time.perf_counter() - start
     if status is None:
         return Outcome("caught", detail, seconds)
+    if status == 1 and "NameError" in output:  # the replacement names what is not there
+        return Outcome("ERROR", f"the mutant fails by a NameError, not by breaking a rule: "
+                                f"{detail}", seconds)
     if status == 1:  # a test failed
         return Outcome("caught", detail, seconds)
     if status == 0:
@@ -310,7 +317,7 @@ def baseline(source: Path, mutants: list[Mutant]) -> Outcome:
     """Every mutant's tests on an unchanged copy of `source`: they must pass."""
     tests = list(dict.fromkeys(test for mutant in mutants for test in mutant.tests))
     with tempfile.TemporaryDirectory(prefix="mutant-baseline-") as folder:
-        status, detail, seconds = run_tests(copy_project(source, Path(folder)), tests)
+        status, detail, seconds, _ = run_tests(copy_project(source, Path(folder)), tests)
     return Outcome("passed" if status == 0 else "FAILED", detail, seconds)
 
 

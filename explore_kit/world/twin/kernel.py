@@ -79,27 +79,25 @@ def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, out_ranges, ou
         kv = 0
         best = np.inf
         graze = False
+        tu = t0u if n_cross > 0 else np.inf
+        tv = t0v if n_cross > 0 else np.inf
+        stride_u = float(n_lines_cols)
         while True:
-            tu = t0u + stu * ku if ku < n_cross else np.inf
-            tv = t0v + stv * kv if kv < n_cross else np.inf
-            if tu <= tv:
-                t = tu
-                if not (t < range_cells):
-                    break
-                k = float(ku)
-                b = bu + sbu * k
-                cell = np.floor(b)
-                idx = int(cell * n_lines_cols + baseu + siu * k)
+            # The nearer crossing (ties: the vertical line's), chosen without branches.
+            on_u = tu <= tv
+            t = tu if on_u else tv
+            if not (t < range_cells):
+                break
+            k = float(ku) if on_u else float(kv)
+            b = (bu + sbu * k) if on_u else (bv + sbv * k)
+            cell = np.floor(b)
+            idx = int((cell * stride_u + baseu + siu * k) if on_u else (cell * 1.0 + basev + siv * k))
+            if on_u:
                 ku += 1
+                tu = t0u + stu * ku if ku < n_cross else np.inf
             else:
-                t = tv
-                if not (t < range_cells):
-                    break
-                k = float(kv)
-                b = bv + sbv * k
-                cell = np.floor(b)
-                idx = int(cell * 1.0 + basev + siv * k)
                 kv += 1
+                tv = t0v + stv * kv if kv < n_cross else np.inf
             frac = b - cell
             idx = 0 if idx < 0 else (last if idx > last else idx)
             lo = low[thr_off + idx]

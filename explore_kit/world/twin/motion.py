@@ -11,6 +11,10 @@ measured from its trajectories (scripts/identify_twin.py):
   (friction-saturated, not a linear lag). A pivot turns about the stopped wheel only once
   the slip has died out.
 * The reported pose (World.pose) is the base's centre of mass, 0.06 m behind the axle.
+* Identified (world.IDENTIFIED_MOTION): the bound is low, 1.2 m/s² per unit mass driving
+  and 1.4 m/s² braking (pybullet's per-substep accelerations when slipping sit there, with
+  a spread of about 0.75 m/s² from substep to substep), so a change of action takes most of
+  a control period to settle: the velocities are state.
 
 The twin steps, per substep of dt = control_period / substeps: the body velocity (world
 frame, at the base's centre of mass) and yaw rate receive the friction impulses of the two

@@ -156,10 +156,11 @@ class TwinWorld:
     # --- stepping ---------------------------------------------------------------------------
 
     def reset(self, poses, velocities=None, robots=None):
-        """Put robots at rest (or at `velocities`, (n, 6) vx, vy, yaw rate, wheel speeds
-        left, right... i.e. state columns 3-7) at `poses` (n, 3) x [m], y [m], heading [rad],
-        forget what they saw, then scan and mark from there. robots: indices (default all).
-        Returns the scans, float32 (K, n_beams)."""
+        """Put robots at `poses` (n, 3: x [m], y [m], heading [rad] of the centre of mass),
+        at rest or with `velocities` (n, 5: vx, vy [m/s], yaw rate [rad/s], left and right
+        wheel speeds [rad/s], state columns 3-7), forget what they saw, then scan and mark
+        from there. robots: their indices (default all). Returns the scans, float32
+        (K, n_beams) (the world's own array)."""
         robots = np.arange(self.n_robots) if robots is None else np.asarray(robots, dtype=np.int64)
         poses = np.asarray(poses, dtype=np.float64).reshape(len(robots), 3)
         self.states[robots] = 0.0

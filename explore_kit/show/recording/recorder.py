@@ -81,7 +81,8 @@ class Recorder:
     """One Rerun recording of a run: a `.rrd` file, or memory for a notebook.
 
     path: the `.rrd` file to write (checked before anything starts; an existing file of that
-        name is replaced). None keeps the data in memory until `show_in_notebook(recorder)`
+        name is replaced, but only when the first data is logged: a recorder that logs
+        nothing leaves the file as it was). None keeps the data in memory until `show_in_notebook(recorder)`
         opens a viewer, which then also receives everything logged later, live.
     properties: facts about the run stored in the file (kit version, map, reward, seed,
         config, ...); dicts and lists are stored as JSON text. `kit_version` is added.
@@ -110,11 +111,10 @@ class Recorder:
         self._extents: dict[str, MapExtent] = {}
         self._lidar: tuple | None = None  # cos and sin of each beam, max range [m]
         self._closed = False
+        self._writing = False  # the file is opened with the first data (`_open_file`)
 
         self._stream = rr.RecordingStream(application_id, recording_id=recording_id)
         self._stream.set_log_time_enabled(False)  # time comes from our timelines only
-        if self.path is not None:
-            self._stream.save(self.path)
         send_properties(self._stream, self.properties)
         self._send_blueprint()
 
@@ -262,7 +262,7 @@ class Recorder:
         if self._closed:
             return
         self.flush()
-        if self.path is not None:
+        if self._writing:
             self._stream.disconnect()  # writes the file's footer
         self._closed = True
 
@@ -284,7 +284,9 @@ class Recorder:
 
     @property
     def stream(self) -> rr.RecordingStream:
-        """The underlying `rr.RecordingStream`, for logging extra entities yourself."""
+        """The underlying `rr.RecordingStream`, for logging extra entities yourself (the
+        `.rrd` file is opened now, if it was not yet)."""
+        self._open_file()
         return self._stream
 
     def blueprint(self, viewer_px=None):
@@ -303,9 +305,22 @@ class Recorder:
         if self._closed:
             raise RuntimeError("This Recorder is closed; create a new one to record more.")
 
+    def _open_file(self) -> None:
+        """Open (create or truncate) the `.rrd` file, once, when the first data is logged.
+
+        Until then the file is not touched: a command refused after making its recorder (a
+        missing map or policy, a complete run, a folder locked by another process) leaves an
+        existing recording as it was. What was sent before (properties, blueprint) waits in
+        the stream's buffer and goes to the file first.
+        """
+        if self.path is not None and not self._writing:
+            self._stream.save(self.path)
+            self._writing = True
+
     def _use(self, root: str, send_blueprint: bool = True) -> str:
         """Validate `root` and register it; a new root re-sends a named blueprint."""
         self._check_open()
+        self._open_file()
         root = clean_root(root)
         if root not in self._roots:
             self._roots[root] = _RootState()

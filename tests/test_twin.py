@@ -200,3 +200,13 @@ def test_maps_and_configs_the_twin_cannot_represent_are_refused():
         TwinWorld([square_room(), square_room(inner_cells=30, resolution_m=0.1)], CONFIG, 2)
     with pytest.raises(ValueError, match="ints in 0..2"):
         TwinWorld(square_room(), CONFIG, 2).step([0, 3])
+
+
+def test_measure_twin_speed_keys():
+    from explore_kit.world.twin import measure_twin_speed
+
+    result = measure_twin_speed("map1", n_robots=8, twin_steps=5, pybullet_steps=5, rounds=1)
+    assert result["twin_steps_per_s_per_core"] > 0 and result["pybullet_steps_per_s"] > 0
+    assert result["twin_vs_pybullet"] == pytest.approx(
+        result["twin_steps_per_s_per_core"] / result["pybullet_steps_per_s"])
+    assert result["n_robots"] == 8 and result["map"] == "map1"

@@ -1,4 +1,4 @@
-# The commands the README names. Each one creates .venv and installs the kit when needed.
+# The commands README.md and docs/ name. Each one creates .venv and installs the kit when needed.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin

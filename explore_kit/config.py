@@ -1,7 +1,7 @@
 """Every number of the kit in one place: frozen dataclasses with units.
 
 `paper()` is Table I of the paper; `quick()` is a small version for tests and notebooks.
-Fields the paper does not give are marked "(not in the paper)" and discussed in the README,
+Fields the paper does not give are marked "(not in the paper)" and discussed in docs/results.md,
 section "Choices and departures from the paper".
 """
 
@@ -99,7 +99,7 @@ class CuriosityConfig:
     scale: float = 10.0
     """Weight of the intrinsic reward in the total reward: r = r_ext + scale * r_int
     (not in the paper). Chosen on Map-1 only: of 10, 100 and 1000, 10 explored the most in
-    the last 100 of 300 training episodes, mean over seeds 0-2 (README, "Curiosity scale")."""
+    the last 100 of 300 training episodes, mean over seeds 0-2 (docs/results.md, "Curiosity scale")."""
     error: str = "mse"
     """Eq. 9's error: "mse" (mean squared error, as Pathak et al.) or "signed" (Eq. 9 as
     printed: the mean of signed differences, which cancel)."""

@@ -3,7 +3,7 @@ null with its reason; the checkpoint share is timed inside a run with a run fold
 
 import math
 
-from explore_kit.experiments import bench
+from explore_kit.experiments import bench, bench_sim, bench_training
 
 
 def test_median_and_spread_of_rounds():
@@ -25,7 +25,7 @@ def test_a_missing_module_reads_null_with_its_reason():
 
 
 def test_env_and_engine_in_turns():
-    out = bench.env_vs_ceiling(rounds=2, n_steps=50)
+    out = bench_sim.env_vs_ceiling(rounds=2, n_steps=50)
     assert len(out["ratio"]) == 2 and all(r > 0 for r in out["ratio"])
     assert math.isclose(out["ratio"][0], out["env"][0] / out["ceiling"][0])
 
@@ -34,7 +34,7 @@ def test_checkpoint_share_is_timed_inside_a_run_and_the_method_is_restored():
     from explore_kit.store.run_folder import RunFolder
 
     original = RunFolder.save_checkpoint
-    ckpt = bench.checkpoint_overhead(episodes=4, blocks=2)
+    ckpt = bench_training.checkpoint_overhead(episodes=4, blocks=2)
     assert RunFolder.save_checkpoint is original
     assert ckpt["episodes"] == 4 and len(ckpt["blocks_pct"]) == 2
     assert 0 < ckpt["pct"] < 100 and ckpt["ms_per_call"] > 0

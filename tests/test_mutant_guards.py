@@ -25,7 +25,8 @@ from explore_kit.learn import train as train_module
 from explore_kit.learn.agent import DDQNAgent
 from explore_kit.learn.replay import ReplayBuffer
 from explore_kit.learn.curiosity import make_curiosity
-from explore_kit.learn.fast.population import Member, Population, PopulationRun, train_population
+from explore_kit.learn.fast.population import Member, Population, train_population
+from explore_kit.learn.fast.population_checks import PopulationRun
 from explore_kit.learn.runtime import set_torch_for_small_nets
 from explore_kit.learn.train import epsilon_at, train
 from explore_kit.world.env import ExploreEnv

@@ -1,7 +1,7 @@
 """Policies that do not learn: the yardsticks every learned explorer is measured against.
 
 Every policy here is a `explore_kit.world.episodes.Policy`, as is a loaded Q-network wrapped in
-`QPolicy` (`explore_kit.learn.policies`, also importable from here):
+`explore_kit.learn.policies.QPolicy`:
 
     policy.reset(seed)              # a new episode (seed: the policy's own randomness, if any)
     action = policy.act(obs, pose)  # obs: 200 ranges in [0, 1]; pose: odometry (x, y, heading)
@@ -29,7 +29,6 @@ import numpy as np
 
 from explore_kit.config import EnvConfig, check_choice
 from explore_kit.evaluate.frontier import frontier_cells, plan_to_frontier, plan_to_point, plan_to_room
-from explore_kit.learn.policies import QPolicy  # noqa: F401 (every testable policy, from one place)
 from explore_kit.world.episodes import Policy
 from explore_kit.world.mapping import UNKNOWN, ExplorationGrid, Footprint, predict_poses
 from explore_kit.world.sim import FORWARD, LEFT, RIGHT, beam_angles_rad, beam_endpoints

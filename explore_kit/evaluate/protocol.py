@@ -15,7 +15,6 @@ from explore_kit.config import EnvConfig
 from explore_kit.store.logs import CsvLog, read_log
 from explore_kit.world.env import ExploreEnv
 from explore_kit.world.episodes import MILESTONES, EpisodeResult, run_test_episode
-from explore_kit.world.starts import load_start_set  # noqa: F401 (the notebooks' evaluation.load_start_set)
 
 
 def run_on_starts(policy, map_name, starts: np.ndarray, config: EnvConfig | None = None,

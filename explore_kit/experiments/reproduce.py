@@ -33,11 +33,10 @@ from explore_kit.learn.policies import load_q_policy
 from explore_kit.learn.train import REWARDS, evaluate, random_policy_baseline
 from explore_kit.show.compare_figures import write_report
 from explore_kit.show.figures import save_all
-from explore_kit.store.layout import (SELECTION_FILES, baseline_results_file, results_file, run_dir,  # noqa: F401
-                                      selection_results_file)  # (run_dir, baseline_results_file: the notebooks')
+from explore_kit.store.layout import (SELECTION_FILES, baseline_results_file, results_file, run_dir,
+                                      selection_results_file)
 from explore_kit.store.logs import read_log
-from explore_kit.store.manifest import (cpu_platform, git_commit, invocation_command,  # noqa: F401
-                                        package_versions, versions_differ)
+from explore_kit.store.manifest import cpu_platform, git_commit, invocation_command, package_versions
 from explore_kit.store.run_folder import BEST_FILE, CONFIG_FILE, LOG_FILE, FolderLock, RunFolder
 from explore_kit.world.starts import load_start_set
 

@@ -92,9 +92,10 @@ ARMS = {arm.name: arm for arm in (
     Arm("icm", "curiosity", {"module": "icm", **NORMALISED}, "scale", (1.0, 10.0, 100.0)),
     Arm("coverage", "coverage", {}, "coverage_scale", (0.1, 1.0, 10.0)),
 )}
-"""The study's arms. Sweep values: the paper's arm the README's 10/100/1000; the normalised
-arms pay O(1) per step, so 1 to 100 against the -100 of a collision; coverage pays about
-0.1 to 1 m² per step, so 0.1 to 10."""
+"""The study's arms. Sweep values (docs/study.md): the paper's arm 10/100/1000, the values
+that chose its scale (docs/results.md, "Curiosity scale"); the normalised arms pay O(1) per
+step, so 1 to 100 against the -100 of a collision; coverage pays about 0.1 to 1 m² per step,
+so 0.1 to 10."""
 BASELINES = ("reflex", "frontier")
 """Baselines tested beside the arms: the probability of improvement is reported over each."""
 DEFAULT_SEEDS = tuple(range(10))

@@ -20,7 +20,7 @@ STUDY_REWARDS = ("coverage", "curiosity+coverage")
 the same plus scale * r_int ("curiosity+coverage"). `train` takes them; reproduce does not."""
 ALL_REWARDS = REWARDS + STUDY_REWARDS
 SELECTIONS = ("validation", "paper")
-"""TrainConfig.selection: which weights become best.pt (`explore_kit.learn.run.Selection`)."""
+"""TrainConfig.selection: which weights become best.pt (`explore_kit.learn.selection.Selection`)."""
 
 
 def check_reward(reward: str, allowed=REWARDS) -> str:

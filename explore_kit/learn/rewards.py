@@ -7,7 +7,7 @@ the coverage reward.
   sum R <- gamma * R + r_int kept across episode ends (curiosity is not episodic). "std" does
   exactly that; "centred" also subtracts the running mean of r_int, so a transition as
   familiar as the average pays a negative reward. The paper's raw r_int is never negative and a
-  collision ends the episode, so it pays for surviving (README, "The curiosity study"); a
+  collision ends the episode, so it pays for surviving (docs/study.md, "The curiosity study"); a
   centred reward does not.
 - The coverage reward (rewards "coverage" and "curiosity+coverage"): the explored area [m²]
   gained by the step, as Chaplot et al. (2020, Active Neural SLAM) pay their explorer, times

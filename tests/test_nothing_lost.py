@@ -71,3 +71,102 @@ def test_a_run_refused_by_the_lock_leaves_the_running_one_s_recording(done, caps
     assert code == 2 and "is in use by process" in out.err
     assert (done.parent / "r.rrd").read_bytes() == OLD_RECORDING
     assert sorted(p.name for p in (done.parent / "busy").iterdir()) == []
+
+
+# --- 2. --overwrite validates first and keeps the old run until the new one has a checkpoint --
+
+
+class CtrlCAt:
+    """A stand-in recorder that raises KeyboardInterrupt at step 2 of an episode."""
+
+    def __init__(self, episode):
+        self.episode = episode
+
+    def log_map(self, occ_map, root=""):
+        pass
+
+    def set_lidar(self, beam_angles_rad, max_range_m):
+        pass
+
+    def log_step(self, *, episode, step, **data):
+        if (episode, step) == (self.episode, 2):
+            raise KeyboardInterrupt
+
+    def log_episode(self, row, root=""):
+        pass
+
+
+def tiny(episodes=2):
+    from dataclasses import replace
+
+    from explore_kit.config import EnvConfig, quick
+
+    return replace(quick(), episodes=episodes, validation_every=2, validation_starts=1,
+                   env=EnvConfig(max_steps=30))
+
+
+def test_overwrite_with_a_bad_map_keeps_the_complete_run(done, capsys):
+    before = files(done)
+    code, out = run(["train", *QUICK, "--overwrite", "--map", "nosuch", "--out", "done"], capsys)
+    assert code == 2 and "No map named 'nosuch'" in out.err
+    assert files(done) == before
+
+
+def test_overwrite_cut_before_its_first_checkpoint_puts_the_old_run_back(done):
+    from explore_kit.learn.train import train
+
+    before = files(done)
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny(), seed=3, out_dir=done, progress=False, overwrite=True,
+              recorder=CtrlCAt(episode=0), record_every=1)
+    assert files(done) == before
+    assert sorted(p.name for p in done.iterdir() if p.name.startswith(".")) == []
+
+
+def test_overwrite_killed_before_its_first_checkpoint_gets_the_old_run_back_at_the_next_open(done):
+    """kill -9 between the move aside and the first checkpoint: the next open restores."""
+    from explore_kit.store.run_folder import RunFolder
+
+    before = files(done)
+    folder = RunFolder(done, overwrite=True)
+    folder.open({"map": "map1", "reward": "extrinsic", "seed": 9, "config": {}})
+    folder.lock.release()  # as if killed: no abandon, the old run is still aside
+    assert (done / ".replaced" / "last.pt").exists() and not (done / "last.pt").exists()
+    code = main(["train", *QUICK, "--out", str(done)])
+    assert code == 2  # the complete run is back, and refused as such
+    assert files(done) == before
+
+
+def test_overwrite_removes_the_old_run_once_the_new_one_has_a_checkpoint(done):
+    from explore_kit.learn.train import train
+
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny(), seed=3, out_dir=done, progress=False, overwrite=True,
+              recorder=CtrlCAt(episode=1), record_every=1)
+    names = sorted(p.name for p in done.iterdir())
+    assert "last.pt" not in names and ".replaced" not in names and "checkpoint.pt" in names
+
+
+# --- 3. a refused run leaves nothing behind ---------------------------------------------------
+
+
+@pytest.mark.parametrize("bad", [["--map", "nosuch"], ["--map", "missing.yaml"]])
+def test_a_refused_new_run_leaves_nothing_and_the_corrected_command_runs(done, bad, capsys):
+    code, out = run(["train", *QUICK, "--out", "fresh", *bad], capsys)
+    assert code == 2, out
+    assert not (done.parent / "fresh").exists()
+    (done.parent / "empty").mkdir()
+    code, out = run(["train", *QUICK, "--out", "empty", *bad], capsys)
+    assert code == 2 and sorted((done.parent / "empty").iterdir()) == []
+    code, out = run(["train", *QUICK, "--out", "empty"], capsys)
+    assert code == 0, out.err
+
+
+def test_a_new_run_cut_in_its_first_episode_leaves_the_folder_as_it_was(tmp_path, capsys):
+    from explore_kit.learn.train import train
+
+    out = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny(), out_dir=out, progress=False, recorder=CtrlCAt(episode=0), record_every=1)
+    assert not out.exists()
+    assert "nothing of this run is kept" in capsys.readouterr().out

@@ -105,24 +105,21 @@ class Run:
         holds another run, or a run while neither overwrite nor resume is set.
         """
         folder = open_run_folder(out_dir, overwrite, resume, map_name, reward, seed)
-        checkpoint = (folder.open(run_context(config, map_name, reward, seed))
-                      if folder is not None else None)
-        run = None
+        # Every input is checked (options, the map, the validation starts) by building the
+        # run's parts before the folder is opened: a refused run changes nothing on disk.
+        run = cls(config, map_name, reward, seed)
         try:
-            run = cls(config, map_name, reward, seed)
-            run.folder = folder
-            if checkpoint is not None:
-                run.episode = run.restore(checkpoint)
-                folder.restore_replay(checkpoint, run.buffer)
+            if folder is not None and config.selection == "validation":
+                run.validator = Validator(map_name, config)
             if folder is not None:
+                checkpoint = folder.open(run_context(config, map_name, reward, seed))
+                run.folder = folder
+                if checkpoint is not None:
+                    run.episode = run.restore(checkpoint)
+                    folder.restore_replay(checkpoint, run.buffer)
                 folder.open_logs(run.episode, validation=config.selection == "validation")
-                if config.selection == "validation":
-                    run.validator = Validator(map_name, config)
         except BaseException:
-            if run is not None:
-                run.close()
-            elif folder is not None:
-                folder.close()
+            run.close()  # the folder as it was before (`RunFolder.abandon`), unlocked
             raise
         return run
 

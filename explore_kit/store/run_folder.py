@@ -17,6 +17,13 @@ Files of a run (names in this module only):
     checkpoint.pt     everything needed to go on (removed when the run is complete)
     replay.npy        the replay memory, updated in place by each checkpoint (removed with it)
     .lock             held while a process works on the folder
+    .replaced/        the run --overwrite replaces, until the new one's first checkpoint
+
+Nothing the user had is lost: `open` changes nothing until the lock is held and the folder
+is checked; a new run that ends before its first checkpoint (refused, failed, interrupted)
+leaves the folder as it found it; --overwrite moves the old run aside and removes it only
+once the new one has written its first checkpoint (a process killed before that gets the old
+run back at the next `open`).
 
 The replay memory (20,000 scans, 32 MB) is too large to rewrite every episode. So each
 checkpoint holds only the transitions added since the last one, and `replay.npy` is patched
@@ -43,6 +50,8 @@ from explore_kit.store.logs import CsvLog, truncate_log
 LOG_FILE, VALIDATION_FILE, CONFIG_FILE = "log.csv", "validation.csv", "config.json"
 BEST_FILE, BEST_PAPER_FILE, LAST_FILE = "best.pt", "best_paper.pt", "last.pt"
 CHECKPOINT_FILE, REPLAY_FILE, LOCK_FILE = "checkpoint.pt", "replay.npy", ".lock"
+ASIDE_DIR = ".replaced"
+"""Where --overwrite keeps the run it replaces until the new run's first checkpoint."""
 LOG_COLUMNS = (
     "episode", "steps", "return_extrinsic", "return_intrinsic", "mean_intrinsic", "coverage",
     "coverage_m2", "epsilon", "loss_q", "loss_forward", "wall_s",
@@ -217,6 +226,10 @@ class RunFolder:
         self.lock = FolderLock(self.path)
         self.context: dict | None = None
         self.logs: dict[str, CsvLog] = {}
+        self._new_run = False      # this open started a run (not resume): undone if it keeps nothing
+        self._created = False      # this open created the folder
+        self._kept = False         # a checkpoint (or the end) of this open's run is on disk
+        self._had: set[str] = set()  # run files in the folder before a new run (never removed)
 
     def file(self, name: str) -> Path:
         return self.path / name
@@ -232,12 +245,18 @@ class RunFolder:
         """
         if self.path.exists() and not self.path.is_dir():
             raise ValueError(f"Output path '{self.path}' is a file, not a folder.")
+        self._created = not self.path.exists()
         self.path.mkdir(parents=True, exist_ok=True)
-        self.lock.acquire(" ".join([Path(sys.argv[0]).name, *sys.argv[1:]]))
         try:
+            self.lock.acquire(" ".join([Path(sys.argv[0]).name, *sys.argv[1:]]))
+        except BaseException:
+            self._remove_if_created()
+            raise
+        try:
+            self._restore_leftover_aside()
             return self._prepare(context)
         except BaseException:
-            self.lock.release()
+            self.abandon()
             raise
 
     def _prepare(self, context: dict) -> dict | None:
@@ -245,7 +264,8 @@ class RunFolder:
         self._remove_temporaries()
         saved = self._saved_context()
         if self.overwrite:
-            self._empty()
+            self._move_aside()
+            self._new_run = True
         elif self.resume:
             if saved is None:
                 raise ValueError(f"Cannot resume: '{self.path}' holds no run (no {CONFIG_FILE}); "
@@ -262,6 +282,9 @@ class RunFolder:
                                  f"pass --overwrite to replace it.")
             raise ValueError(f"Output folder '{self.path}' already holds an unfinished run: "
                              f"pass --resume to continue it or --overwrite to start again.")
+        else:
+            self._new_run = True
+            self._had = {name for name in RUN_FILES if self.file(name).exists()}
         checkpoint = self._load_checkpoint() if self.resume else None
         self._write_config()
         return checkpoint
@@ -299,16 +322,77 @@ class RunFolder:
             pass  # unknown fields: compared as stored, so the refusal names them
         return context
 
-    def _empty(self) -> None:
-        """Remove everything in the folder but the lock, if it is a run folder (or empty)."""
-        entries = [p for p in self.path.iterdir() if p.name != LOCK_FILE]
+    def _move_aside(self) -> None:
+        """For --overwrite: move everything in the folder but the lock into ASIDE_DIR, if it is
+        a run folder (or empty). `_drop_aside` removes it once the new run has a checkpoint;
+        `abandon` puts it back if the new run keeps nothing."""
+        entries = [p for p in self.path.iterdir() if p.name not in (LOCK_FILE, ASIDE_DIR)]
         known = set(RUN_FILES) | {"tests", "made_by.json"}
         strangers = [p.name for p in entries if p.name not in known and not p.name.startswith(".")]
         if strangers:
             raise ValueError(f"Refusing to empty '{self.path}' for --overwrite: it holds "
                              f"{strangers[0]!r}, which no run writes; choose another --out.")
+        if not entries:
+            return
+        aside = self.file(ASIDE_DIR)
+        aside.mkdir()
         for entry in entries:
-            shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
+            entry.rename(aside / entry.name)
+
+    def _drop_aside(self) -> None:
+        """The new run is on disk: remove the run it replaced (renamed first, so a process
+        killed while removing it never leaves half an old run to restore)."""
+        self._kept = True
+        aside = self.file(ASIDE_DIR)
+        if aside.exists():
+            removing = self.file(ASIDE_DIR + ".removing")
+            aside.rename(removing)
+            shutil.rmtree(removing)
+
+    def _restore_leftover_aside(self) -> None:
+        """A process killed while replacing a run: drop the old run if the new one has a
+        checkpoint or is complete, else put the old run back."""
+        shutil.rmtree(self.file(ASIDE_DIR + ".removing"), ignore_errors=True)
+        if not self.file(ASIDE_DIR).exists():
+            return
+        if self.file(CHECKPOINT_FILE).exists() or self.file(LAST_FILE).exists():
+            self._drop_aside()
+            self._kept = False
+        else:
+            self._put_back()
+
+    def _put_back(self) -> None:
+        """Remove what a run that kept nothing wrote, and move the replaced run back."""
+        for name in set(RUN_FILES) - self._had:
+            path = self.file(name)
+            shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
+        aside = self.file(ASIDE_DIR)
+        if aside.exists():
+            for entry in aside.iterdir():
+                entry.rename(self.file(entry.name))
+            aside.rmdir()
+
+    def abandon(self) -> None:
+        """This open's new run ends before its first checkpoint (refused, failed, interrupted):
+        leave the folder as it was before `open` (the replaced run back, a created folder
+        removed) and release the lock. A resumed run's files are never touched."""
+        for log in self.logs.values():
+            log.close()
+        self.logs = {}
+        if self.lock.handle is None:
+            return
+        if self._new_run and not self._kept:
+            self._put_back()
+            self._new_run = False
+        self.lock.release()
+        self._remove_if_created()
+
+    def _remove_if_created(self) -> None:
+        if self._created:
+            try:
+                self.path.rmdir()  # only if empty
+            except OSError:
+                pass
 
     def _write_config(self) -> None:
         text = json.dumps({**self.context, "resume_command": self.resume_command}, indent=2)
@@ -371,6 +455,8 @@ class RunFolder:
             replay[name] = torch.from_numpy(getattr(buffer, name)[slots].copy())
         save_torch(self.file(CHECKPOINT_FILE), {**state, "format": 1, "replay": replay})
         _patch_replay_file(self.file(REPLAY_FILE), buffer, replay)
+        if not self._kept:
+            self._drop_aside()
 
     def restore_replay(self, checkpoint: dict, buffer) -> None:
         """Fill `buffer` from replay.npy and the checkpoint's last transitions."""
@@ -388,17 +474,20 @@ class RunFolder:
 
     def finish(self) -> None:
         """The run is complete: nothing is left to resume."""
+        self._drop_aside()
         self.file(CHECKPOINT_FILE).unlink(missing_ok=True)
         self.file(REPLAY_FILE).unlink(missing_ok=True)
 
     def close(self) -> None:
-        """Close the logs and release the lock."""
-        for log in self.logs.values():
-            log.close()
-        self.logs = {}
-        self.lock.release()
+        """Close the logs and release the lock; a new run that kept nothing (no checkpoint)
+        is undone (`abandon`)."""
+        self.abandon()
 
     def print_resume_hint(self, episode: int) -> None:
+        if self._new_run and not self._kept:
+            print(f"\nStopped in episode {episode}, before its first checkpoint: nothing of this "
+                  f"run is kept, and '{self.path}' is left as it was.")
+            return
         print(f"\nStopped in episode {episode}; episodes 0 to {episode - 1} are kept in "
               f"{self.path}. Resume with: {self.resume_command}")
 

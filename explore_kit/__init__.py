@@ -18,4 +18,5 @@ __all__ = [
 ]
 
 if "ExploreKit-v0" not in _gym.registry:
-    _gym.register(id="ExploreKit-v0", entry_point="explore_kit.world.env:ExploreEnv")
+    _gym.register(id="ExploreKit-v0", entry_point="explore_kit.world.env:ExploreEnv",
+                  vector_entry_point="explore_kit.world.vector_env:make_vector_env")

@@ -24,6 +24,11 @@ Keys (figures per second are env steps per second unless said otherwise):
   (`population.measure_population_speed`).
 - `lidar_grid_vs_pybullet`: the grid lidar's scans against pybullet's ray casts on Map-2
   (`lidar_grid.measure_grid_vs_pybullet`).
+- `twin_steps_per_s_per_core`, `twin_vs_pybullet`: the numba twin's env steps per second, K = 64
+  robots of one TwinWorld on Map-1 (200 beams cast, explored cells marked, collided robots put
+  back), in this one thread, and that rate over the pybullet ExploreEnv's on the same map
+  (`twin.measure_twin_speed`, the two in turns; it keeps the best round of each, so these two
+  keys have no spread, and the pybullet keys above stay as they are).
 - `checkpoint_overhead_pct`: the share of a paper-preset training run with a run folder spent
   in `RunFolder.save_checkpoint` (one call per episode), timed inside the run; its spread is
   over blocks of episodes. Early episodes are short (epsilon near 1), so this share of the
@@ -164,6 +169,19 @@ def run(quick: bool = False) -> dict:
     if why:
         notes[key] = why
 
+    section("twin")
+    twin, why = _external("world.twin", "measure_twin_speed", map_name="map1", n_robots=64,
+                          twin_steps=100 if quick else 300, pybullet_steps=200 if quick else 600,
+                          rounds=rounds)
+    for key in ("twin_steps_per_s_per_core", "twin_vs_pybullet"):
+        results[key] = None if twin is None else twin.get(key)
+        if twin is not None and key not in twin:
+            why = f"measure_twin_speed returned no {key}: {sorted(twin)}"
+    if twin is not None:
+        results["twin"] = twin
+    if why:
+        notes["twin_steps_per_s_per_core"] = notes["twin_vs_pybullet"] = why
+
     section("checkpoint")
     ckpt = checkpoint_overhead(episodes=10 if quick else 100, blocks=2 if quick else 5)
     results["checkpoint_overhead_pct"] = ckpt["pct"]
@@ -189,6 +207,8 @@ TARGETS = {
     "rerun_overhead_pct": ("<=", 10),
     "frontier_steps_per_s": (">=", 200),
     "population_steps_per_s_per_core": (">=", 1500),
+    "twin_steps_per_s_per_core": (">=", 50_000),
+    "twin_vs_pybullet": (">=", 40),
     "checkpoint_overhead_pct": ("<=", 5),
 }
 
@@ -206,7 +226,7 @@ def format_table(results: dict) -> str:
     it is met; then the notes (why a measure is null)."""
     lines = [f"{'measure':34s} {'median':>10s} {'spread [min, max]':>18s}  target"]
     for key, value in results.items():
-        if key.endswith("_spread") or key in ("notes", "population", "lidar_grid", "bench_sections_s"):
+        if key.endswith("_spread") or key in ("notes", "population", "lidar_grid", "twin", "bench_sections_s"):
             continue
         spread = results.get(f"{key}_spread")
         target = ""

@@ -3,6 +3,10 @@
 Observation: the 200 LiDAR ranges divided by the maximum range, float32 in [0, 1] (S_t).
 Actions: 0 forward, 1 rotate left, 2 rotate right (Sec. III-C).
 Reward: Eq. 8, -100 on collision and 0 otherwise; a collision ends the episode.
+World: `sim="pybullet"` (the default, the kit's physics) or `sim="twin"` (the numba twin of
+explore_kit.world.twin, one robot of a TwinWorld behind the same observation, reward,
+termination and info). The batched twin, K robots in one env, is
+explore_kit.world.vector_env.TwinVectorEnv.
 """
 
 from __future__ import annotations
@@ -15,10 +19,99 @@ import numpy as np
 from explore_kit.config import EnvConfig
 from explore_kit.world.coverage import CoverageGrid
 from explore_kit.world.maps import OccupancyMap, check_start, load_map, resolve_map_path, world_to_cell
-from explore_kit.world.sim import World, beam_endpoints
+from explore_kit.world.sim import World, beam_angles_rad, beam_endpoints
 
 BEFORE_RESET = "Cannot call env.step() before calling env.reset()"
 """gymnasium's own words (the OrderEnforcing wrapper's ResetNeeded)."""
+
+
+SIMS = ("pybullet", "twin")
+"""The worlds an ExploreEnv (and the vector env) can run on."""
+
+
+def check_sim(sim) -> str:
+    """`sim` if it is one of SIMS, else a ValueError in one sentence."""
+    if sim not in SIMS:
+        raise ValueError(f"sim must be 'pybullet' or 'twin', got {sim!r}.")
+    return sim
+
+
+def import_twin_world():
+    """The TwinWorld class, or an ImportError in one sentence if numba is missing."""
+    try:
+        import numba  # noqa: F401  (the twin's kernel is compiled by numba)
+    except ImportError as err:
+        raise ImportError("sim='twin' needs numba, which is not installed "
+                          "(pip install numba, or use sim='pybullet').") from err
+    from explore_kit.world.twin.world import TwinWorld
+
+    return TwinWorld
+
+
+class TwinRobot:
+    """Robot 0 of a one-robot TwinWorld behind the methods of World that ExploreEnv calls
+    (reset_robot, step, in_collision, pose, scan, close, robot, beam_angles)."""
+
+    def __init__(self, occ_map: OccupancyMap, config: EnvConfig):
+        self.twin = import_twin_world()(occ_map, config, 1)
+        self.robot = self.twin.robot
+        self.beam_angles = beam_angles_rad(config)
+        self._action = np.zeros(1, dtype=np.int64)
+
+    def reset_robot(self, x: float, y: float, heading: float) -> None:
+        """At rest at the pose; the twin scans and marks its explored cells from there."""
+        self.twin.reset(np.array([[x, y, heading]], dtype=np.float64))
+
+    def step(self, action: int) -> None:
+        self._action[0] = action
+        self.twin.step(self._action)
+
+    def in_collision(self) -> bool:
+        return bool(self.twin.collided[0])
+
+    def pose(self) -> tuple[float, float, float]:
+        x, y, heading = self.twin.states[0, :3]
+        return float(x), float(y), float(heading)
+
+    def scan(self, pose=None) -> np.ndarray:
+        """The scan the twin cast at its own pose in the last reset or step (`pose`, the
+        env's copy of that pose, is not used)."""
+        return self.twin.ranges[0].copy()
+
+    def close(self) -> None:
+        pass
+
+
+class TwinCoverage:
+    """CoverageGrid's reading side for a TwinRobot: the twin marks the cells itself in
+    reset and step, so reset and update only read."""
+
+    def __init__(self, robot: TwinRobot):
+        self.twin = robot.twin
+        self.n_free = int(self.twin.n_free[0])
+        self._cell_m2 = self.twin.maps[0].resolution_m**2
+
+    def reset(self) -> None:
+        pass
+
+    def update(self, pose, ranges) -> float:
+        return self.fraction
+
+    @property
+    def n_seen(self) -> int:
+        return int(self.twin.n_seen[0])
+
+    @property
+    def fraction(self) -> float:
+        return self.n_seen / self.n_free
+
+    @property
+    def area_m2(self) -> float:
+        return self.n_seen * self._cell_m2
+
+    @property
+    def explored(self) -> np.ndarray:
+        return self.twin.explored(0)
 
 
 def extrinsic_reward(collided: bool, config: EnvConfig) -> float:
@@ -47,14 +140,20 @@ class ExploreEnv(gym.Env):
     first `reset`, or after an episode ended (terminated or truncated), raises
     gymnasium.error.ResetNeeded. The map's `start` is checked against the robot's body and
     config.start_clearance_m (`maps.check_start`) the first time an episode starts from it.
+    `sim="twin"` runs the robot in the numba twin (a TwinWorld of one robot; its map and
+    config must be representable, `twin.check_representable`; no "human" render mode).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
     def __init__(self, map: str | OccupancyMap = "map1", config: EnvConfig | None = None,
-                 render_mode: str | None = None):
+                 render_mode: str | None = None, sim: str = "pybullet"):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}.")
+        self.sim = check_sim(sim)
+        if sim == "twin" and render_mode == "human":
+            raise ValueError("render_mode='human' opens pybullet's window, which sim='twin' does "
+                             "not have: use render_mode='rgb_array'.")
         self.config = config if config is not None else EnvConfig()
         self.map = load_map(map)
         self._map_source = (f"Map '{self.map.name}'" if isinstance(map, OccupancyMap)
@@ -62,8 +161,12 @@ class ExploreEnv(gym.Env):
         self._start_checked = False
         self._reset_needed: str | None = BEFORE_RESET  # why step() is refused, or None
         self.render_mode = render_mode
-        self.world = World(self.map, self.config, gui=render_mode == "human")
-        self.coverage = CoverageGrid(self.map, self.world.beam_angles, self.config.max_range_m)
+        if sim == "twin":
+            self.world = TwinRobot(self.map, self.config)
+            self.coverage = TwinCoverage(self.world)
+        else:
+            self.world = World(self.map, self.config, gui=render_mode == "human")
+            self.coverage = CoverageGrid(self.map, self.world.beam_angles, self.config.max_range_m)
         self.observation_space = gym.spaces.Box(0.0, 1.0, (self.config.n_beams,), np.float32)
         self.action_space = gym.spaces.Discrete(3)
         self.steps = 0

@@ -170,3 +170,29 @@ def test_a_new_run_cut_in_its_first_episode_leaves_the_folder_as_it_was(tmp_path
         train(tiny(), out_dir=out, progress=False, recorder=CtrlCAt(episode=0), record_every=1)
     assert not out.exists()
     assert "nothing of this run is kept" in capsys.readouterr().out
+
+
+# --- 4. reproduce and study check every map, baseline and option before the first episode ----
+
+TINY_REPRODUCE = ["reproduce", *QUICK, "--seeds", "0", "--no-rrd", "--jobs", "1", "--out", "rep"]
+TINY_STUDY = ["study", "--quick", "--episodes", "2", "--seeds", "0,1", "--jobs", "1",
+              "--out", "stu"]
+
+
+@pytest.mark.parametrize("args, words", [
+    (TINY_REPRODUCE + ["--maps", "map2,nosuch", "--baselines", "none"], "No map named 'nosuch'"),
+    (TINY_REPRODUCE + ["--maps", "map2", "--baselines", "random,bogus"], "Unknown baseline 'bogus'"),
+    (TINY_REPRODUCE + ["--maps", "missing.yaml"], "missing.yaml"),
+    (TINY_STUDY + ["--maps", "nosuch"], "No map named 'nosuch'"),
+    (TINY_STUDY + ["--baselines", "bogus"], "Unknown baseline 'bogus'"),
+    (["study", "--quick", "--episodes", "1", "--seeds", "0,1", "--jobs", "1", "--out", "stu"],
+     "give at least 2 episodes, got 1"),
+])
+def test_reproduce_and_study_refuse_a_bad_input_before_training_anything(tmp_path, monkeypatch,
+                                                                         capsys, args, words):
+    monkeypatch.chdir(tmp_path)
+    code, out = run(args, capsys)
+    assert code == 2, out
+    assert words in out.err and "Traceback" not in out.err
+    assert sorted(tmp_path.iterdir()) == []  # nothing trained, nothing written
+

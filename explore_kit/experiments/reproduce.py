@@ -30,6 +30,7 @@ from explore_kit.evaluate.protocol import load_results, run_on_starts, save_resu
 from explore_kit.experiments.executors import check_executor, run_tasks
 from explore_kit.learn.fast.population import PopulationRun, train_population
 from explore_kit.learn.policies import load_q_policy
+from explore_kit.learn.options import check_options, check_selection
 from explore_kit.learn.train import REWARDS, evaluate, random_policy_baseline
 from explore_kit.show.compare_figures import write_report
 from explore_kit.show.figures import save_all
@@ -38,7 +39,8 @@ from explore_kit.store.layout import (SELECTION_FILES, baseline_results_file, re
 from explore_kit.store.logs import read_log
 from explore_kit.store.manifest import cpu_platform, git_commit, invocation_command, package_versions
 from explore_kit.store.run_folder import BEST_FILE, CONFIG_FILE, LOG_FILE, FolderLock, RunFolder
-from explore_kit.world.starts import load_start_set
+from explore_kit.world.maps import load_map
+from explore_kit.world.starts import load_start_set, read_start_set, start_set_path
 
 TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")
 """Maps every policy is tested on; all test-only, nothing is tuned on them."""
@@ -135,6 +137,25 @@ def run_context(config: TrainConfig, reward: str, seed: int, map_name="map1") ->
     return {"map": map_name, "reward": reward, "seed": seed, "config": config.to_dict()}
 
 
+def check_inputs(runs, maps, baselines, env, train_map="map1") -> None:
+    """Every input of an experiment, before its first episode and before anything is written:
+    each run's options ((reward, config) pairs), the training map, every test map and its
+    stored start set, every baseline. ValueError (FileNotFoundError for a missing map file)
+    in one sentence for the first that is wrong."""
+    for reward, config in runs:
+        check_options(config, reward)
+        check_selection(config)
+        if config.episodes <= 0:
+            raise ValueError(f"episodes must be at least 1, got {config.episodes}.")
+    for map_name in dict.fromkeys([train_map, *maps]):
+        occ_map = load_map(map_name)
+        starts = start_set_path(map_name, "test")
+        if map_name != train_map and starts.is_file():
+            read_start_set(starts, occ_map, env.start_clearance_m)
+    for name in baselines:
+        make_baseline(name, env)
+
+
 def _run_task(task) -> str:
     """A pool task: ("population", args) or ("baseline", (out, name, map, config))."""
     kind, args = task
@@ -162,6 +183,7 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
     """
     check_executor(executor, address)
     config = config if config is not None else paper()
+    check_inputs([(reward, config) for reward in REWARDS], maps, baselines, config.env)
     out = Path(out_dir)
     if (out / "summary.json").exists() and not (overwrite or resume):
         raise ValueError(f"Output folder '{out}' already holds a reproduction: pass --overwrite "

@@ -54,7 +54,8 @@ from explore_kit.evaluate.compare import markdown as compare_markdown
 from explore_kit.evaluate.compare import report as compare_report
 from explore_kit.evaluate.protocol import load_results
 from explore_kit.experiments.executors import check_executor, run_tasks
-from explore_kit.experiments.reproduce import TEST_MAPS, deal, evaluate_baseline, train_and_test
+from explore_kit.experiments.reproduce import (TEST_MAPS, check_inputs, deal, evaluate_baseline,
+                                               train_and_test)
 from explore_kit.show.compare_figures import write_report
 from explore_kit.store.layout import baseline_results_file, results_file
 from explore_kit.store.logs import format_row, read_log
@@ -205,6 +206,7 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
     jobs = jobs or default_jobs()
     if len(seeds) < 2:
         raise ValueError("The study needs at least 2 seeds per arm for intervals over seeds.")
+    check_study_inputs(arms, config, sweep_values, maps, baselines)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     lock = FolderLock(out)
@@ -235,6 +237,20 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
         return result
     finally:
         lock.release()
+
+
+def check_study_inputs(arms, config: TrainConfig, sweep_values, maps, baselines) -> None:
+    """Every run's options (each arm's config and each swept value), the maps and baselines
+    (`reproduce.check_inputs`), and that a sweep run validates at least once, all before the
+    first episode: one sentence for the first that is wrong."""
+    runs = [(ARMS[arm].reward, ARMS[arm].config(config, value)) for arm in arms
+            for value in (None, *ARMS[arm].sweep[:sweep_values])]
+    check_inputs(runs, maps, baselines, config.env)
+    swept = [arm for arm in arms if ARMS[arm].scale_field and ARMS[arm].sweep[:sweep_values]]
+    if swept and config.episodes < config.validation_every:
+        raise ValueError(f"The sweep picks each arm's scale by its validation checks, one every "
+                         f"validation_every = {config.validation_every} episodes: give at least "
+                         f"{config.validation_every} episodes, got {config.episodes}.")
 
 
 def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, executor, address,

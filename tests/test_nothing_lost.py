@@ -196,3 +196,91 @@ def test_reproduce_and_study_refuse_a_bad_input_before_training_anything(tmp_pat
     assert words in out.err and "Traceback" not in out.err
     assert sorted(tmp_path.iterdir()) == []  # nothing trained, nothing written
 
+
+# --- 5. resume checks the logs and the map's content against the checkpoint ------------------
+
+
+@pytest.fixture(scope="module")
+def cut_run(tmp_path_factory):
+    """A run of 6 episodes cut by Ctrl-C in episode 4, on a copy of Map-1 (m.yaml, a path
+    relative to the folder the test works in)."""
+    from explore_kit.learn.train import train
+
+    base = tmp_path_factory.mktemp("cut")
+    shutil.copy("maps/map1.yaml", base / "m.yaml")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(base)
+        with pytest.raises(KeyboardInterrupt):
+            train(tiny(6), map="m.yaml", out_dir="run", progress=False,
+                  recorder=CtrlCAt(episode=4), record_every=1)
+    return base
+
+
+@pytest.fixture
+def cut(cut_run, tmp_path, monkeypatch):
+    shutil.copytree(cut_run, tmp_path / "c")
+    monkeypatch.chdir(tmp_path / "c")
+    return tmp_path / "c"
+
+
+def resume(cut):
+    from explore_kit.learn.train import train
+
+    return train(tiny(6), map="m.yaml", out_dir="run", progress=False, resume=True)
+
+
+def keep_lines(path, count):
+    path.write_text("".join(path.read_text().splitlines(keepends=True)[:count]))
+
+
+@pytest.mark.parametrize("damage, words", [
+    (lambda run: keep_lines(run / "log.csv", 3), "log.csv' holds 2 rows (episodes 0 to 1) of "
+                                                "episodes before 4, but the checkpoint in"),
+    (lambda run: (run / "log.csv").write_text(""), "log.csv' does not start with its header"),
+    (lambda run: (run / "log.csv").unlink(), "log.csv' is missing, but the checkpoint"),
+    (lambda run: keep_lines(run / "validation.csv", 2), "validation.csv' holds 1 rows"),
+    (lambda run: (run / "log.csv").write_text(
+        "".join((run / "log.csv").read_text().splitlines(keepends=True)[1:])),
+     "does not start with its header"),
+])
+def test_resume_refuses_logs_that_do_not_match_the_checkpoint_naming_the_file(cut, damage, words):
+    damage(cut / "run")
+    before = files(cut / "run")
+    with pytest.raises(ValueError, match="pass --overwrite") as refused:
+        resume(cut)
+    assert words in str(refused.value)
+    assert files(cut / "run") == before
+
+
+def test_resume_refuses_a_map_edited_after_the_kill(cut):
+    text = (cut / "m.yaml").read_text()
+    (cut / "m.yaml").write_text(text.replace("start: [1.125, 4.0,", "start: [1.375, 4.0,"))
+    with pytest.raises(ValueError, match=r"map 'm.yaml' was changed since the run began"):
+        resume(cut)
+
+
+def test_a_run_folder_written_before_map_digests_still_resumes(cut):
+    import json
+
+    config = cut / "run" / "config.json"
+    saved = json.loads(config.read_text())
+    del saved["map_digest"]
+    config.write_text(json.dumps(saved, indent=2))
+    rows = resume(cut)
+    assert [row["episode"] for row in rows] == [4, 5]
+    assert len((cut / "run" / "log.csv").read_text().splitlines()) == 7
+
+
+def test_each_checkpoint_fsyncs_the_logs_it_counts(tmp_path, monkeypatch):
+    import os
+
+    from explore_kit.learn.train import train
+
+    synced = []
+    real = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(os.readlink(f"/proc/self/fd/{fd}")),
+                                                 real(fd))[1])
+    train(tiny(2), out_dir=tmp_path / "run", progress=False)
+    assert sum(name.endswith("/log.csv") for name in synced) == 2
+    assert sum(name.endswith("/validation.csv") for name in synced) == 2
+

@@ -30,6 +30,7 @@ from explore_kit.evaluate.protocol import load_results, run_on_starts, save_resu
 from explore_kit.experiments.executors import check_executor, run_tasks
 from explore_kit.learn.fast.population import PopulationRun, train_population
 from explore_kit.learn.policies import load_q_policy
+from explore_kit.learn.run import run_context as learn_run_context
 from explore_kit.learn.options import check_options, check_selection
 from explore_kit.learn.train import REWARDS, evaluate, random_policy_baseline
 from explore_kit.show.compare_figures import write_report
@@ -133,8 +134,8 @@ def deal(runs: list, jobs: int) -> list[list]:
 
 
 def run_context(config: TrainConfig, reward: str, seed: int, map_name="map1") -> dict:
-    """What a reproduction's run is, as `RunFolder.open` checks it."""
-    return {"map": map_name, "reward": reward, "seed": seed, "config": config.to_dict()}
+    """What a reproduction's run is, as `RunFolder.open` checks it (`run.run_context`)."""
+    return learn_run_context(config, map_name, reward, seed)
 
 
 def check_inputs(runs, maps, baselines, env, train_map="map1") -> None:

@@ -16,6 +16,7 @@ same way by both.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import replace
 
@@ -32,13 +33,26 @@ from explore_kit.learn.options import check_options, uses_coverage, uses_curiosi
 from explore_kit.learn.rewards import IntrinsicNormalizer
 from explore_kit.learn.selection import Selection
 from explore_kit.learn.validation import Validator
-from explore_kit.store.run_folder import BEST_FILE, BEST_PAPER_FILE, LAST_FILE, RunFolder
+from explore_kit.store.run_folder import BEST_FILE, BEST_PAPER_FILE, LAST_FILE, MAP_DIGEST, RunFolder
+from explore_kit.world.maps import load_map
 from explore_kit.world.stacking import StudyEnv
+from explore_kit.world.starts import map_fingerprint
+
+
+def map_digest(map_name) -> str:
+    """The map's content as a hash: its grid, resolution, origin (`starts.map_fingerprint`) and
+    start pose, so a map edited between a kill and --resume is refused by name."""
+    occ_map = load_map(map_name)
+    digest = hashlib.sha256(map_fingerprint(occ_map).encode())
+    digest.update(repr(None if occ_map.start is None else tuple(map(float, occ_map.start))).encode())
+    return digest.hexdigest()[:16]
 
 
 def run_context(config: TrainConfig, map_name, reward: str, seed: int) -> dict:
-    """What a run is, as its folder's config.json stores it (`RunFolder.open`)."""
-    return {"map": str(map_name), "reward": reward, "seed": seed, "config": config.to_dict()}
+    """What a run is, as its folder's config.json stores it (`RunFolder.open`): the map's name
+    and the digest of its content (`map_digest`), reward, seed, config."""
+    return {"map": str(map_name), MAP_DIGEST: map_digest(map_name), "reward": reward,
+            "seed": seed, "config": config.to_dict()}
 
 
 def open_run_folder(out_dir, overwrite: bool, resume: bool, map_name, reward: str,
@@ -117,7 +131,8 @@ class Run:
                 if checkpoint is not None:
                     run.episode = run.restore(checkpoint)
                     folder.restore_replay(checkpoint, run.buffer)
-                folder.open_logs(run.episode, validation=config.selection == "validation")
+                folder.open_logs(run.episode, validation=config.selection == "validation",
+                                 validation_every=config.validation_every)
         except BaseException:
             run.close()  # the folder as it was before (`RunFolder.abandon`), unlocked
             raise

@@ -6,6 +6,7 @@ Floats are written with 10 significant digits, so equal runs give equal bytes.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 
@@ -37,6 +38,11 @@ class CsvLog:
         self.file.write(format_row(row, self.columns) + "\n")
         self.file.flush()
 
+    def sync(self) -> None:
+        """Make the rows written so far durable (fsync), as a checkpoint that counts them is."""
+        self.file.flush()
+        os.fsync(self.file.fileno())
+
     def close(self) -> None:
         self.file.close()
 
@@ -66,4 +72,33 @@ def truncate_log(path, episodes: int) -> None:
     if lines and not lines[-1].endswith("\n"):
         lines = lines[:-1]  # torn: the process died in the middle of the line
     kept = [line for line in lines[1:] if int(line.split(",", 1)[0]) < episodes]
+    path.write_text("".join(lines[:1] + kept), encoding="utf-8")
+
+
+def check_log(path, columns, episodes, before: int, why: str) -> None:
+    """Keep the rows of episodes before `before` in a log with an `episode` first column, as
+    `truncate_log` does, after checking that the log has `columns`' header and that those rows
+    are exactly `episodes` (episode numbers, in order). Otherwise ValueError: "'path' <what
+    is wrong>, but <why>." (nothing is changed then)."""
+    path = Path(path)
+    header = ",".join(columns)
+    if not path.is_file():
+        raise ValueError(f"'{path}' is missing, but {why}.")
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    if not lines or lines[0].rstrip("\n") != header:
+        raise ValueError(f"'{path}' does not start with its header ({header[:40]}...), but {why}.")
+    if not lines[-1].endswith("\n"):
+        lines = lines[:-1]  # torn: the process died in the middle of the line
+    kept, numbers = [], []
+    for line in lines[1:]:
+        first = line.split(",", 1)[0]
+        if not first.strip().isdigit():
+            raise ValueError(f"'{path}' holds a row that is not an episode's ({line.strip()[:40]!r}), "
+                             f"but {why}.")
+        if int(first) < before:
+            kept.append(line)
+            numbers.append(int(first))
+    if numbers != list(episodes):
+        held = f"{len(numbers)} rows" + (f" (episodes {numbers[0]} to {numbers[-1]})" if numbers else "")
+        raise ValueError(f"'{path}' holds {held} of episodes before {before}, but {why}.")
     path.write_text("".join(lines[:1] + kept), encoding="utf-8")

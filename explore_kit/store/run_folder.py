@@ -45,11 +45,13 @@ import numpy as np
 import torch
 
 from explore_kit.config import from_dict
-from explore_kit.store.logs import CsvLog, truncate_log
+from explore_kit.store.logs import CsvLog, check_log
 
 LOG_FILE, VALIDATION_FILE, CONFIG_FILE = "log.csv", "validation.csv", "config.json"
 BEST_FILE, BEST_PAPER_FILE, LAST_FILE = "best.pt", "best_paper.pt", "last.pt"
 CHECKPOINT_FILE, REPLAY_FILE, LOCK_FILE = "checkpoint.pt", "replay.npy", ".lock"
+MAP_DIGEST = "map_digest"
+"""The key of the map's content digest in config.json (a run written before it had none)."""
 ASIDE_DIR = ".replaced"
 """Where --overwrite keeps the run it replaces until the new run's first checkpoint."""
 LOG_COLUMNS = (
@@ -270,7 +272,7 @@ class RunFolder:
             if saved is None:
                 raise ValueError(f"Cannot resume: '{self.path}' holds no run (no {CONFIG_FILE}); "
                                  f"drop --resume to start one.")
-            differs = first_difference(saved, self.context)
+            differs = self._difference(saved, self.context)
             if differs:
                 raise ValueError(f"Cannot resume the run in '{self.path}': its {differs}; pass "
                                  f"the options it was started with, or --overwrite.")
@@ -286,16 +288,29 @@ class RunFolder:
             self._new_run = True
             self._had = {name for name in RUN_FILES if self.file(name).exists()}
         checkpoint = self._load_checkpoint() if self.resume else None
-        self._write_config()
+        if not self.resume:  # a resumed run's config.json is rewritten once its logs are checked
+            self._write_config()
         return checkpoint
 
     def check_same_run(self, context: dict) -> None:
         """ValueError naming what differs if the folder's run is not `context`'s."""
         saved = self._saved_context()
-        differs = first_difference(saved or {}, json.loads(json.dumps(context)))
+        differs = self._difference(saved or {}, json.loads(json.dumps(context)))
         if differs:
             raise ValueError(f"Run folder '{self.path}' holds another run (its {differs}): "
                              f"pass --overwrite to train it again.")
+
+    @staticmethod
+    def _difference(saved: dict, now: dict) -> str | None:
+        """`first_difference` of two contexts; a map digest the run did not record (a folder
+        written before digests were) is not compared."""
+        if MAP_DIGEST not in saved or MAP_DIGEST not in now:
+            saved = {k: v for k, v in saved.items() if k != MAP_DIGEST}
+            now = {k: v for k, v in now.items() if k != MAP_DIGEST}
+        elif saved[MAP_DIGEST] != now[MAP_DIGEST] and saved.get("map") == now.get("map"):
+            return (f"map {now.get('map')!r} was changed since the run began (content digest "
+                    f"{saved[MAP_DIGEST]} in the run, {now[MAP_DIGEST]} now)")
+        return first_difference(saved, now)
 
     def _remove_temporaries(self) -> None:
         """Remove the temporary files of writes cut by a killed process (`atomic_write`'s
@@ -316,6 +331,8 @@ class RunFolder:
             raise ValueError(f"'{path}' is not valid JSON: pass --overwrite to start the run "
                              f"again.") from None
         context = {key: saved.get(key) for key in ("map", "reward", "seed", "config")}
+        if MAP_DIGEST in saved:
+            context[MAP_DIGEST] = saved[MAP_DIGEST]
         try:  # a config stored before a field was added reads with that field's default
             context["config"] = json.loads(json.dumps(from_dict(context["config"]).to_dict()))
         except (ValueError, TypeError, AttributeError):
@@ -404,14 +421,27 @@ class RunFolder:
 
     # logs and policies
 
-    def open_logs(self, first_episode: int, validation: bool) -> None:
+    def open_logs(self, first_episode: int, validation: bool, validation_every: int = 1) -> None:
         """Open log.csv (and validation.csv) for episodes from `first_episode` on: rows of
-        later episodes, left by a run cut after logging them, are dropped."""
-        files = {LOG_FILE: LOG_COLUMNS, **({VALIDATION_FILE: VALIDATION_COLUMNS} if validation else {})}
-        for name, columns in files.items():
-            append = first_episode > 0 and self.file(name).exists()
-            if append:
-                truncate_log(self.file(name), first_episode)
+        later episodes, left by a run cut after logging them, are dropped.
+
+        Resuming (first_episode > 0), the logs must hold what the checkpoint counts: a header
+        and one row per episode before it (validation.csv one per check, every
+        `validation_every` episodes); ValueError naming the file otherwise, nothing changed."""
+        files = {LOG_FILE: (LOG_COLUMNS, list(range(first_episode)))}
+        if validation:
+            checks = [e for e in range(first_episode) if (e + 1) % validation_every == 0]
+            files[VALIDATION_FILE] = (VALIDATION_COLUMNS, checks)
+        append = first_episode > 0
+        if append:
+            for name, (columns, episodes) in files.items():
+                check_log(self.file(name), columns, episodes, first_episode,
+                          f"the checkpoint in '{self.path}' is after {first_episode} episodes "
+                          f"({len(episodes)} rows expected): the run cannot be resumed from "
+                          f"it; pass --overwrite to start again")
+        if self.resume:
+            self._write_config()  # the resume command of this call, the map's digest
+        for name, (columns, _) in files.items():
             self.logs[name] = CsvLog(self.file(name), columns, append=append)
 
     def log_episode(self, row: dict) -> None:
@@ -448,6 +478,8 @@ class RunFolder:
         state: the run's state as tensors and JSON strings (`torch.load(weights_only=True)`
         must read it). buffer: the ReplayBuffer; added: transitions added since the last call.
         """
+        for log in self.logs.values():  # the rows this checkpoint counts are on disk first
+            log.sync()
         slots = _last_slots(buffer, added)
         replay = {"next_index": buffer.next_index, "size": buffer.size,
                   "slots": torch.from_numpy(slots)}

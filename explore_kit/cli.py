@@ -416,8 +416,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+MAX_COUNT = 10**9
+"""Largest count any option takes (episodes, jobs, frames, ...): far beyond any run, and below
+the 2**63 where numpy, range() and tqdm fail with an OverflowError."""
+
+
 def _int_at_least(minimum: int, meaning: str):
-    """An argparse type: a whole number >= minimum, else "must be <meaning>, got N"."""
+    """An argparse type: a whole number in [minimum, MAX_COUNT], else "must be <meaning>, got N"."""
     def parse(text: str) -> int:
         try:
             value = int(text)
@@ -425,6 +430,8 @@ def _int_at_least(minimum: int, meaning: str):
             raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"must be {meaning}, got {value}")
+        if value > MAX_COUNT:
+            raise argparse.ArgumentTypeError(f"must be at most {MAX_COUNT:,}, got {value}")
         return value
     return parse
 

@@ -284,3 +284,51 @@ def test_each_checkpoint_fsyncs_the_logs_it_counts(tmp_path, monkeypatch):
     assert sum(name.endswith("/log.csv") for name in synced) == 2
     assert sum(name.endswith("/validation.csv") for name in synced) == 2
 
+
+# --- 6. one sentence naming the file or argument, never a traceback or unsafe advice ---------
+
+
+@pytest.mark.parametrize("content", [b"", b"\x00" * 1000, b"\x93NUMPY\x01\x00v\x00{'descr': '|O', "
+                                     b"'fortran_order': False, 'shape': (3,), }"])
+def test_a_damaged_replay_memory_is_one_sentence_naming_it(cut, content):
+    """ValueError, which the CLI prints as its one line and exit code 2."""
+    (cut / "run" / "replay.npy").write_bytes(content)
+    with pytest.raises(ValueError) as refused:
+        resume(cut)
+    assert str(refused.value) == ("The replay memory 'run/replay.npy' is empty or damaged (not "
+                                  "a NumPy array file this run wrote): pass --overwrite to start "
+                                  "again.")
+
+
+@pytest.mark.parametrize("option", ["--episodes", "--record-every"])
+def test_a_huge_count_is_refused_naming_the_option(option, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as stop:
+        main(["train", "--quick", "--out", "x", option, str(2**63)])
+    assert stop.value.code == 2
+    assert f"argument {option}: must be at most 1,000,000,000, got {2**63}" in capsys.readouterr().err
+    assert sorted(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("args, words", [
+    (["compare", "--policies", ""], "--policies names no policy"),
+    (["compare", "--policies", "random", "--maps", ""], "--maps names no map"),
+])
+def test_compare_with_nothing_to_compare_says_which_option(args, words, capsys):
+    code, out = run(args, capsys)
+    assert code == 2 and words in out.err and "processes" not in out.err
+
+
+@pytest.mark.parametrize("negate", ['"0"', "'1'", "yes_please", "2"])
+def test_a_ros_map_s_negate_must_be_0_or_1(tmp_path, negate):
+    import numpy as np
+    from PIL import Image
+
+    from explore_kit.world.maps import load_map
+
+    Image.fromarray(np.array([[0, 254, 205]], dtype=np.uint8)).save(tmp_path / "m.pgm")
+    (tmp_path / "m.yaml").write_text(f"image: m.pgm\nresolution: 0.1\nnegate: {negate}\n")
+    with pytest.raises(ValueError, match=r"Map file '.*m.yaml': negate must be 0 or 1"):
+        load_map(tmp_path / "m.yaml")
+    (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.1\nnegate: false\n")
+    assert load_map(tmp_path / "m.yaml").occupied.tolist() == [[True, False, True]]

@@ -16,6 +16,12 @@ def compare(policies, maps, episodes: int = 50, out_dir=None, config: EnvConfig 
             jobs: int | None = None, progress: bool = True) -> dict:
     """The whole command: expand, run, report; writes out_dir when given. Returns the report."""
     config = config if config is not None else EnvConfig()
+    if not list(policies):
+        raise ValueError("--policies names no policy: give baselines (random, spin, reflex, "
+                         "wall, frontier), .pt files or folders of runs, comma-separated.")
+    if not list(maps):
+        raise ValueError("--maps names no map: give map names or YAML paths, comma-separated "
+                         "(e.g. map2,real/tb3_sandbox).")
     specs = expand_policies(policies, config)
     outcomes = run_compare(specs, maps, episodes, config, jobs, progress)
     result = report(outcomes, specs, maps, config)

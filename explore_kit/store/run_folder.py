@@ -538,12 +538,22 @@ def _replay_dtype(buffer) -> np.dtype:
                      for name in _REPLAY_FIELDS])
 
 
+def _read_replay(path: Path):
+    """replay.npy as a read-only memory map; ValueError in one sentence naming it if it is not
+    a replay file (empty, cut, another kind of file). Never loads pickled data."""
+    try:
+        return np.load(path, mmap_mode="r", allow_pickle=False)
+    except (ValueError, EOFError) as error:
+        raise ValueError(f"The replay memory '{path}' is empty or damaged (not a NumPy array "
+                         f"file this run wrote): pass --overwrite to start again.") from error
+
+
 def _patch_replay_file(path: Path, buffer, replay: dict):
     """Write the checkpoint's transitions into their slots of replay.npy (created if missing),
     fsync it, and return the file as a read-only memory map."""
     dtype, shape = _replay_dtype(buffer), (buffer.capacity,)
     if path.exists():
-        ring = np.load(path, mmap_mode="r")
+        ring = _read_replay(path)
         if ring.dtype != dtype or ring.shape != shape:
             raise ValueError(f"The replay memory '{path}' does not fit this run (another "
                              f"buffer size or scan length): pass --overwrite to start again.")

@@ -462,7 +462,11 @@ def _load_ros(path: Path, spec: dict) -> OccupancyMap:
     except Exception:
         raise ValueError(f"Map image '{image_path}' could not be read as an image.") from None
     _check_cells(f"Map file '{path}'", rows, cols)
-    occupancy = pixels / 255.0 if spec.get("negate", 0) else (255.0 - pixels) / 255.0
+    negate = spec.get("negate", 0)
+    if isinstance(negate, str) or negate not in (0, 1):  # a number (true and false are 1 and 0)
+        raise ValueError(f"Map file '{path}': negate must be 0 or 1 (a number, as map_server "
+                         f"reads it), got {negate!r}.")
+    occupancy = pixels / 255.0 if negate else (255.0 - pixels) / 255.0
     free = occupancy < free_thresh
     return OccupancyMap(
         occupied=~free,  # occupied and unknown alike are walls

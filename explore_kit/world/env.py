@@ -5,13 +5,15 @@ Actions: 0 forward, 1 rotate left, 2 rotate right (Sec. III-C).
 Reward: Eq. 8, -100 on collision and 0 otherwise; a collision ends the episode.
 World: `sim="pybullet"` (the default, the kit's physics) or `sim="twin"` (the numba twin of
 explore_kit.world.twin, one robot of a TwinWorld behind the same observation, reward,
-termination and info). The batched twin, K robots in one env, is
-explore_kit.world.vector_env.TwinVectorEnv.
+termination and info). Where pybullet cannot be imported (it has wheels for Linux x86-64
+only) the default is the twin, said once per process (`default_sim`). The batched twin, K
+robots in one env, is explore_kit.world.vector_env.TwinVectorEnv.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -19,7 +21,8 @@ import numpy as np
 from explore_kit.config import EnvConfig
 from explore_kit.world.coverage import CoverageGrid
 from explore_kit.world.maps import OccupancyMap, check_start, load_map, resolve_map_path, world_to_cell
-from explore_kit.world.sim import World, beam_angles_rad, beam_endpoints
+from explore_kit.world.sim import (World, beam_angles_rad, beam_endpoints, has_pybullet,
+                                   require_pybullet)
 
 BEFORE_RESET = "Cannot call env.step() before calling env.reset()"
 """gymnasium's own words (the OrderEnforcing wrapper's ResetNeeded)."""
@@ -27,6 +30,25 @@ BEFORE_RESET = "Cannot call env.step() before calling env.reset()"
 
 SIMS = ("pybullet", "twin")
 """The worlds an ExploreEnv (and the vector env) can run on."""
+
+
+TWIN_FALLBACK = ("pybullet is not installed on this platform: the kit runs on the twin world "
+                 "(sim='twin')")
+"""What ExploreEnv says, once per process, when it runs on the twin because pybullet is missing."""
+
+_fallback_said = False
+
+
+def default_sim() -> str:
+    """'pybullet' where pybullet imports, else 'twin', with a RuntimeWarning (TWIN_FALLBACK)
+    the first time in this process."""
+    global _fallback_said
+    if has_pybullet():
+        return "pybullet"
+    if not _fallback_said:
+        _fallback_said = True
+        warnings.warn(TWIN_FALLBACK, RuntimeWarning, stacklevel=3)
+    return "twin"
 
 
 def check_sim(sim) -> str:
@@ -140,6 +162,7 @@ class ExploreEnv(gym.Env):
     first `reset`, or after an episode ended (terminated or truncated), raises
     gymnasium.error.ResetNeeded. The map's `start` is checked against the robot's body and
     config.start_clearance_m (`maps.check_start`) the first time an episode starts from it.
+    `sim=None` is "pybullet" where pybullet imports and "twin" elsewhere (`default_sim`).
     `sim="twin"` runs the robot in the numba twin (a TwinWorld of one robot; its map and
     config must be representable, `twin.check_representable`; no "human" render mode).
     """
@@ -147,10 +170,12 @@ class ExploreEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
     def __init__(self, map: str | OccupancyMap = "map1", config: EnvConfig | None = None,
-                 render_mode: str | None = None, sim: str = "pybullet"):
+                 render_mode: str | None = None, sim: str | None = None):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}.")
-        self.sim = check_sim(sim)
+        sim = self.sim = check_sim(default_sim() if sim is None else sim)
+        if sim == "pybullet":
+            require_pybullet()  # an ImportError in one sentence where pybullet is missing
         if sim == "twin" and render_mode == "human":
             raise ValueError("render_mode='human' opens pybullet's window, which sim='twin' does "
                              "not have: use render_mode='rgb_array'.")

@@ -35,10 +35,10 @@ import statistics
 import time
 
 import numpy as np
-import pybullet as p
 
 from explore_kit.config import EnvConfig
 from explore_kit.world.maps import OccupancyMap, load_map, merge_into_rectangles
+from explore_kit.world import sim
 from explore_kit.world.sim import World, beam_endpoints
 
 _MARGIN = 1e-4
@@ -233,7 +233,8 @@ def scan_like_pybullet(world, lidar: GridLidar, pose=None) -> np.ndarray:
         ray_to[:, 0], ray_to[:, 1] = beam_endpoints(pose, world.beam_angles[beams],
                                                     world.config.max_range_m)
         ray_to[:, 2] = z
-        hits = p.rayTestBatch(ray_from, ray_to, numThreads=1, physicsClientId=world.client)
+        hits = sim.require_pybullet().rayTestBatch(ray_from, ray_to, numThreads=1,
+                                                   physicsClientId=world.client)
         ranges[beams] = [hit[2] for hit in hits]
     return ranges
 

@@ -13,10 +13,32 @@ from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
-import pybullet as p
+
+try:
+    import pybullet as p
+except ImportError:  # no wheel for this platform: the kit runs on the twin (world.env)
+    p = None
 
 from explore_kit.config import EnvConfig
 from explore_kit.world.maps import OccupancyMap, merge_into_rectangles
+
+PYBULLET_MISSING = ("pybullet is not installed on this platform (it has wheels for Linux x86-64 "
+                    "only): use sim='twin', or pip install \"explore_kit[pybullet]\" to build it "
+                    "from source.")
+"""Why a pybullet World cannot be built here, in one sentence."""
+
+
+def has_pybullet() -> bool:
+    """Whether pybullet could be imported in this process."""
+    return p is not None
+
+
+def require_pybullet():
+    """The pybullet module, or an ImportError in one sentence (PYBULLET_MISSING)."""
+    if p is None:
+        raise ImportError(PYBULLET_MISSING)
+    return p
+
 
 FORWARD, LEFT, RIGHT = 0, 1, 2
 ACTION_NAMES = ("forward", "left", "right")
@@ -89,6 +111,7 @@ class World:
     """
 
     def __init__(self, occ_map: OccupancyMap, config: EnvConfig, gui: bool = False):
+        require_pybullet()
         self.map = occ_map
         self.config = config
         self.client = p.connect(p.GUI if gui else p.DIRECT)

@@ -191,10 +191,15 @@ def _rect_gap(bx, by, c, s, a, b, wx, wy, h):
 
 @njit(cache=True)
 def mark_seen(x, y, heading, cos_a, sin_a, samples, ranges, max_range_m, m, map_f, map_i,
-              free, seen, seen_off):
+              free, seen, seen_off, cells):
     """CoverageGrid.update for one scan, sample by sample: mark the cells its samples fall
     in (the float32 samples every half cell, those past the hit pulled back onto it, floor,
-    clipped into the grid); returns how many free cells were newly seen."""
+    clipped into the grid); returns how many free cells were newly seen. cells: uint32
+    scratch, at least as long as samples.
+
+    Per beam, first every sample's cell (a loop without branches, which the compiler
+    vectorises: float32 lanes, 32-bit cells), then the marks (without branches either: the
+    cell changes every sample or two, unpredictably)."""
     res = map_f[m, MF_RES]
     rows = map_i[m, MI_ROWS]
     cols = map_i[m, MI_COLS]
@@ -205,6 +210,12 @@ def mark_seen(x, y, heading, cos_a, sin_a, samples, ranges, max_range_m, m, map_
     u_base = np.float32((x - map_f[m, MF_OX]) / res)
     v_base = np.float32((y - map_f[m, MF_OY]) / res)
     n_samples = samples.shape[0]
+    cols32 = np.int32(cols)
+    top32 = np.int32(rows - 1)
+    last_col32 = np.int32(cols - 1)
+    zero32 = np.int32(0)
+    free_m = free[goff:goff + rows * cols]
+    seen_m = seen[seen_off:seen_off + rows * cols]
     new = 0
     for j in range(cos_a.shape[0]):
         dir_x = np.float32(cos_a[j] * ch - sin_a[j] * sh)
@@ -217,20 +228,20 @@ def mark_seen(x, y, heading, cos_a, sin_a, samples, ranges, max_range_m, m, map_
             n -= 1
         while n < n_samples and samples[n] < reach_max:
             n += 1
-        last_cell = -1
-        for q in range(n + 1 if n < n_samples else n):
-            reach = samples[q] if q < n else reach_max
-            col = int(np.floor(u_base + dir_x * reach))
-            row = rows - 1 - int(np.floor(v_base + dir_y * reach))
-            if col < 0 or col >= cols or row < 0 or row >= rows:  # only a hit, by rounding
-                col = min(max(col, 0), cols - 1)
-                row = min(max(row, 0), rows - 1)
-            cell = row * cols + col
-            if cell != last_cell:
-                last_cell = cell
-                if not seen[seen_off + cell]:
-                    seen[seen_off + cell] = True
-                    new += free[goff + cell]
+        n_marks = n + 1 if n < n_samples else n
+        # Sample q's reach: samples[q] before the hit (q < n), the hit at q >= n. Whole
+        # vectors of 8 (the samples past n_marks fill scratch only: no scalar remainder).
+        for q in range(min((n_marks + 7) // 8 * 8, n_samples)):
+            reach = min(samples[q], reach_max)
+            col = np.int32(np.floor(u_base + dir_x * reach))
+            row_up = np.int32(np.floor(v_base + dir_y * reach))
+            col = min(max(col, zero32), last_col32)  # outside only a hit, by rounding
+            row = min(max(top32 - row_up, zero32), top32)
+            cells[q] = np.uint32(row * cols32 + col)
+        for q in range(n_marks):
+            cell = cells[q]  # unsigned: indexes without the negative-index wrap
+            new += free_m[cell] & ~seen_m[cell]
+            seen_m[cell] = True
     return new
 
 
@@ -242,6 +253,7 @@ def step_robots(states, actions, active, robot_map, seen_off, map_f, map_i, low,
     """One env step of every active robot (action -1: no motion, as after a reset): motion
     (`motion.control_step`), the footprint test, the scan (into ranges, grazes) and the
     explored cells (seen, n_seen)."""
+    cells = np.empty(samples.shape[0], dtype=np.uint32)  # mark_seen's scratch
     for i in range(states.shape[0]):
         if not active[i]:
             continue
@@ -253,4 +265,4 @@ def step_robots(states, actions, active, robot_map, seen_off, map_f, map_i, low,
                                      half_wid, axle, margin, vertex_margin)
         cast(s[0], s[1], s[2], cos_a, sin_a, m, map_f, map_i, low, high, ranges[i], grazes[i])
         n_seen[i] += mark_seen(s[0], s[1], s[2], cos_a, sin_a, samples, ranges[i],
-                               max_range_m, m, map_f, map_i, free, seen, seen_off[i])
+                               max_range_m, m, map_f, map_i, free, seen, seen_off[i], cells)

@@ -455,7 +455,7 @@ def _os_error_message(err: OSError, args) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from explore_kit.store.run_folder import FolderInUseError
+    from explore_kit.store.lock import FolderInUseError
 
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)

@@ -7,7 +7,7 @@ import shutil
 import pytest
 
 from explore_kit.cli import main
-from explore_kit.store.run_folder import FolderLock
+from explore_kit.store.lock import FolderLock
 
 QUICK = ["--quick", "--episodes", "1"]
 

@@ -13,7 +13,8 @@ import pytest
 
 from explore_kit.config import EnvConfig, quick
 from explore_kit.store.logs import truncate_log
-from explore_kit.store.run_folder import FolderInUseError, FolderLock, RunFolder
+from explore_kit.store.lock import FolderInUseError, FolderLock
+from explore_kit.store.run_folder import RunFolder
 from explore_kit.learn.train import train
 
 CLI = [sys.executable, "-m", "explore_kit.cli"]
@@ -83,7 +84,7 @@ def tiny(episodes=3):
 
 def holder(folder: Path) -> subprocess.Popen:
     """Another process that takes the folder's lock and keeps it until killed."""
-    code = (f"import sys, time; from explore_kit.store.run_folder import FolderLock; "
+    code = (f"import sys, time; from explore_kit.store.lock import FolderLock; "
             f"lock = FolderLock({str(folder)!r}); lock.acquire('a test'); print('locked', flush=True); "
             f"time.sleep(60)")
     process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)

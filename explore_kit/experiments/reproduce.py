@@ -39,7 +39,8 @@ from explore_kit.store.layout import (SELECTION_FILES, baseline_results_file, re
                                       selection_results_file)
 from explore_kit.store.logs import read_log
 from explore_kit.store.manifest import cpu_platform, git_commit, invocation_command, package_versions
-from explore_kit.store.run_folder import BEST_FILE, CONFIG_FILE, LOG_FILE, FolderLock, RunFolder
+from explore_kit.store.lock import FolderLock
+from explore_kit.store.run_folder import BEST_FILE, CONFIG_FILE, LOG_FILE, RunFolder
 from explore_kit.world.maps import load_map
 from explore_kit.world.starts import load_start_set, read_start_set, start_set_path
 
@@ -178,7 +179,7 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
     Returns the summary (also written to out_dir/summary.json and summary.md).
     `recorder_factory(path) -> Recorder`, if given, records the Map-2 test of the first
     seed's two policies side by side in out_dir/test_map2.rrd. The folder is locked while
-    this runs (`run_folder.FolderLock`); resume_command is printed when a run is cut.
+    this runs (`store.lock.FolderLock`); resume_command is printed when a run is cut.
     executor, address: where the runs execute (`executors.run_tasks`: a local process pool by
     default, or Ray); checked before anything runs.
     """

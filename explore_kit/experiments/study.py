@@ -60,7 +60,8 @@ from explore_kit.show.compare_figures import write_report
 from explore_kit.store.layout import baseline_results_file, results_file
 from explore_kit.store.logs import format_row, read_log
 from explore_kit.store.manifest import git_commit, invocation_command, package_versions
-from explore_kit.store.run_folder import BEST_FILE, VALIDATION_FILE, FolderLock
+from explore_kit.store.lock import FolderLock
+from explore_kit.store.run_folder import BEST_FILE, VALIDATION_FILE
 
 # --- the arms ---------------------------------------------------------------------------------
 

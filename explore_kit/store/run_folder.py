@@ -33,23 +33,22 @@ the middle leaves slots that the next load rewrites from the same checkpoint.
 
 from __future__ import annotations
 
-import errno
-import io
 import json
-import os
 import shutil
 import sys
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from explore_kit.config import from_dict
+from explore_kit.store.atomic import atomic_write, save_torch
+from explore_kit.store.lock import LOCK_FILE, FolderLock, process_alive
 from explore_kit.store.logs import CsvLog, check_log
+from explore_kit.store.replay_file import REPLAY_FIELDS, last_slots, patch_replay_file
 
 LOG_FILE, VALIDATION_FILE, CONFIG_FILE = "log.csv", "validation.csv", "config.json"
 BEST_FILE, BEST_PAPER_FILE, LAST_FILE = "best.pt", "best_paper.pt", "last.pt"
-CHECKPOINT_FILE, REPLAY_FILE, LOCK_FILE = "checkpoint.pt", "replay.npy", ".lock"
+CHECKPOINT_FILE, REPLAY_FILE = "checkpoint.pt", "replay.npy"
 MAP_DIGEST = "map_digest"
 """The key of the map's content digest in config.json (a run written before it had none)."""
 ASIDE_DIR = ".replaced"
@@ -75,119 +74,6 @@ def run_name(reward: str, seed) -> str:
 def run_seed(folder) -> int:
     """The seed in a run folder's name: 'curiosity_seed3' -> 3."""
     return int(Path(folder).name.rsplit("_seed", 1)[1])
-
-
-# --- atomic files -------------------------------------------------------------------------------
-
-
-def atomic_write(path, data: bytes) -> None:
-    """Write `data` to a temporary file beside `path`, fsync it, then rename it to `path`.
-
-    A reader sees the old file or the new one, never half of one, whenever the process dies
-    (kill -9, out of memory, Ctrl-C). The folder itself is not fsynced, so after a power cut
-    the rename may be undone to an earlier file (the OS's journal commits every few seconds).
-    If writing fails (a full disk), the temporary file is removed, `path` is untouched, and
-    OSError names `path`.
-    """
-    path = Path(path)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(temporary, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fdatasync(file.fileno()) if hasattr(os, "fdatasync") else os.fsync(file.fileno())
-        os.replace(temporary, path)
-    except OSError as error:
-        temporary.unlink(missing_ok=True)
-        raise OSError(error.errno or errno.EIO, f"{error.strerror or 'Could not write'}; the "
-                      f"previous file is kept", str(path)) from error
-    except BaseException:  # Ctrl-C while writing: the previous file is kept
-        temporary.unlink(missing_ok=True)
-        raise
-
-
-def save_torch(path, state) -> None:
-    """torch.save(state) to `path`, atomically (`atomic_write`)."""
-    buffer = io.BytesIO()
-    torch.save(state, buffer)
-    atomic_write(path, buffer.getbuffer())
-
-
-# --- the lock ----------------------------------------------------------------------------------
-
-
-class FolderInUseError(RuntimeError):
-    """Another process holds the folder's lock."""
-
-
-class FolderLock:
-    """An exclusive lock on a folder, held by one process: `folder/.lock` with the holder's pid.
-
-    The lock is the operating system's (flock), so it is released when its process exits,
-    however it exits, and a lock file left behind by a killed process is taken over. Where
-    flock is missing (Windows), the pid in the file is checked instead.
-    """
-
-    def __init__(self, folder):
-        self.path = Path(folder) / LOCK_FILE
-        self.handle = None
-
-    def acquire(self, what: str = "") -> None:
-        """Take the lock, or FolderInUseError naming the folder and the pid that holds it."""
-        while True:
-            handle = open(self.path, "a+", encoding="utf-8")
-            if not _try_lock(handle, self.path):
-                handle.seek(0)
-                holder = handle.read().strip() or "another process"
-                handle.close()
-                raise FolderInUseError(f"Run folder '{self.path.parent}' is in use by {holder}: "
-                                   f"wait for it to end or stop it, then try again.")
-            try:  # the holder we waited for may have removed the file: lock the one in place
-                same = os.fstat(handle.fileno()).st_ino == os.stat(self.path).st_ino
-            except FileNotFoundError:
-                same = False
-            if same:
-                break
-            handle.close()
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"process {os.getpid()}" + (f" ({what})" if what else ""))
-        handle.flush()
-        self.handle = handle
-
-    def release(self) -> None:
-        """Remove the lock file and let go of the lock (nothing if it is not held)."""
-        if self.handle is None:
-            return
-        self.path.unlink(missing_ok=True)
-        self.handle.close()  # closing the file releases the flock
-        self.handle = None
-
-
-def _try_lock(handle, path: Path) -> bool:
-    """True if this process now holds the lock on `handle`'s file."""
-    try:
-        import fcntl  # POSIX only: imported here so that the kit loads where it is missing
-    except ImportError:  # no flock: trust a pid that is still alive
-        handle.seek(0)
-        text = handle.read().split()
-        pid = int(text[1]) if len(text) > 1 and text[1].isdigit() else None
-        return pid is None or pid == os.getpid() or not _alive(pid)
-    try:
-        fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return True
-    except BlockingIOError:
-        return False
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:
-        return True
-    return True
 
 
 # --- context ----------------------------------------------------------------------------------
@@ -318,7 +204,7 @@ class RunFolder:
         for name in RUN_FILES:
             for temporary in self.path.glob(f".{name}.*.tmp"):
                 pid = temporary.name[len(name) + 2:-len(".tmp")]
-                if pid.isdigit() and not _alive(int(pid)):
+                if pid.isdigit() and not process_alive(int(pid)):
                     temporary.unlink(missing_ok=True)
 
     def _saved_context(self) -> dict | None:
@@ -480,13 +366,13 @@ class RunFolder:
         """
         for log in self.logs.values():  # the rows this checkpoint counts are on disk first
             log.sync()
-        slots = _last_slots(buffer, added)
+        slots = last_slots(buffer, added)
         replay = {"next_index": buffer.next_index, "size": buffer.size,
                   "slots": torch.from_numpy(slots)}
-        for name in _REPLAY_FIELDS:
+        for name in REPLAY_FIELDS:
             replay[name] = torch.from_numpy(getattr(buffer, name)[slots].copy())
         save_torch(self.file(CHECKPOINT_FILE), {**state, "format": 1, "replay": replay})
-        _patch_replay_file(self.file(REPLAY_FILE), buffer, replay)
+        patch_replay_file(self.file(REPLAY_FILE), buffer, replay)
         if not self._kept:
             self._drop_aside()
 
@@ -497,8 +383,8 @@ class RunFolder:
         if not path.exists() and int(replay["size"]) > len(replay["slots"]):
             raise ValueError(f"The replay memory '{path}' is missing: pass --overwrite to start "
                              f"again.")
-        ring = _patch_replay_file(path, buffer, replay)
-        for name in _REPLAY_FIELDS:
+        ring = patch_replay_file(path, buffer, replay)
+        for name in REPLAY_FIELDS:
             getattr(buffer, name)[:] = ring[name]
         buffer.next_index, buffer.size = int(replay["next_index"]), int(replay["size"])
 
@@ -522,55 +408,3 @@ class RunFolder:
             return
         print(f"\nStopped in episode {episode}; episodes 0 to {episode - 1} are kept in "
               f"{self.path}. Resume with: {self.resume_command}")
-
-
-_REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "done")
-
-
-def _last_slots(buffer, added: int) -> np.ndarray:
-    """The buffer slots written by the last `added` transitions, oldest first."""
-    count = min(int(added), buffer.capacity)
-    return (buffer.next_index - count + np.arange(count)) % buffer.capacity
-
-
-def _replay_dtype(buffer) -> np.dtype:
-    return np.dtype([(name, getattr(buffer, name).dtype, getattr(buffer, name).shape[1:])
-                     for name in _REPLAY_FIELDS])
-
-
-def _read_replay(path: Path):
-    """replay.npy as a read-only memory map; ValueError in one sentence naming it if it is not
-    a replay file (empty, cut, another kind of file). Never loads pickled data."""
-    try:
-        return np.load(path, mmap_mode="r", allow_pickle=False)
-    except (ValueError, EOFError) as error:
-        raise ValueError(f"The replay memory '{path}' is empty or damaged (not a NumPy array "
-                         f"file this run wrote): pass --overwrite to start again.") from error
-
-
-def _patch_replay_file(path: Path, buffer, replay: dict):
-    """Write the checkpoint's transitions into their slots of replay.npy (created if missing),
-    fsync it, and return the file as a read-only memory map."""
-    dtype, shape = _replay_dtype(buffer), (buffer.capacity,)
-    if path.exists():
-        ring = _read_replay(path)
-        if ring.dtype != dtype or ring.shape != shape:
-            raise ValueError(f"The replay memory '{path}' does not fit this run (another "
-                             f"buffer size or scan length): pass --overwrite to start again.")
-    else:
-        np.lib.format.open_memmap(path, mode="w+", dtype=dtype, shape=shape).flush()
-        ring = np.load(path, mmap_mode="r")
-    slots = replay["slots"].numpy()
-    if len(slots):
-        records = np.empty(len(slots), dtype)
-        for name in _REPLAY_FIELDS:
-            records[name] = replay[name].numpy()
-        # The slots are consecutive but for one wrap: at most two writes.
-        breaks = np.flatnonzero(np.diff(slots) != 1) + 1
-        with open(path, "r+b") as file:
-            for run_slots, run_records in zip(np.split(slots, breaks), np.split(records, breaks)):
-                file.seek(ring.offset + int(run_slots[0]) * dtype.itemsize)
-                file.write(run_records.tobytes())
-            file.flush()
-            os.fdatasync(file.fileno()) if hasattr(os, "fdatasync") else os.fsync(file.fileno())
-    return ring

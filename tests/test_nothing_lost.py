@@ -8,6 +8,7 @@ import pytest
 
 from explore_kit.cli import main
 from explore_kit.store.lock import FolderLock
+from test_run_folder import CtrlCAt  # a recorder that presses Ctrl-C at a chosen step
 
 QUICK = ["--quick", "--episodes", "1"]
 
@@ -74,26 +75,6 @@ def test_a_run_refused_by_the_lock_leaves_the_running_one_s_recording(done, caps
 
 
 # --- 2. --overwrite validates first and keeps the old run until the new one has a checkpoint --
-
-
-class CtrlCAt:
-    """A stand-in recorder that raises KeyboardInterrupt at step 2 of an episode."""
-
-    def __init__(self, episode):
-        self.episode = episode
-
-    def log_map(self, occ_map, root=""):
-        pass
-
-    def set_lidar(self, beam_angles_rad, max_range_m):
-        pass
-
-    def log_step(self, *, episode, step, **data):
-        if (episode, step) == (self.episode, 2):
-            raise KeyboardInterrupt
-
-    def log_episode(self, row, root=""):
-        pass
 
 
 def tiny(episodes=2):

@@ -210,3 +210,28 @@ def test_measure_twin_speed_keys():
     assert result["twin_vs_pybullet"] == pytest.approx(
         result["twin_steps_per_s_per_core"] / result["pybullet_steps_per_s"])
     assert result["n_robots"] == 8 and result["map"] == "map1"
+
+
+@pytest.mark.parametrize("name", ["map1", "real/tb3_sandbox"])
+def test_explored_cells_of_several_robots_over_steps_equal_coverage_grids(name):
+    """Each robot's explored cells and n_seen, accumulated over steps (and after a reset of
+    some), equal a CoverageGrid of its own fed the twin's poses (as Python floats, as the
+    env gives them: CoverageGrid adds a float64 scalar's offset in float64) and scans."""
+    occ = load_map(name)
+    n = 4
+    twin = TwinWorld(occ, CONFIG, n)
+    rng = np.random.default_rng(11)
+    angles = twin.angles
+    grids = [CoverageGrid(occ, angles, CONFIG.max_range_m) for _ in range(n)]
+    ranges = twin.reset(random_poses(occ, n, rng))
+    for i in range(n):
+        grids[i].update(tuple(float(v) for v in twin.states[i, :3]), ranges[i])
+    for step in range(40):
+        ranges, _, poses, fraction = twin.step(rng.integers(0, 3, n))
+        if step == 20:
+            ranges = twin.reset(random_poses(occ, 2, rng), robots=[1, 3])
+            grids[1].reset(), grids[3].reset()
+        for i in range(n):
+            grids[i].update(tuple(float(v) for v in twin.states[i, :3]), ranges[i])
+            assert np.array_equal(twin.explored(i), grids[i].explored), (step, i)
+            assert twin.n_seen[i] == grids[i].n_seen, (step, i)

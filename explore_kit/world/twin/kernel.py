@@ -75,33 +75,50 @@ def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, out_ranges, ou
         t0u, stu, bu, sbu, baseu, siu = _axis(u0, v0, dx, dy, 1.0, 0, size, range_cells)
         t0v, stv, bv, sbv, basev, siv = _axis(v0, u0, dy, dx, float(n_lines_cols), 1, size,
                                               range_cells)
+        # Crossing k's flat index, cell * stride + base + step_i * k in float64 there, is an
+        # exact integer (every term is one, far below 2**53): kept as an int, the line's part
+        # stepped by step_i; k kept as a float too (exact).
+        line_u = int(baseu)
+        line_v = int(basev)
+        step_line_u = int(siu)
+        step_line_v = int(siv)
         ku = 0
         kv = 0
+        kuf = 0.0
+        kvf = 0.0
         best = np.inf
         graze = False
         tu = t0u if n_cross > 0 else np.inf
         tv = t0v if n_cross > 0 else np.inf
-        stride_u = float(n_lines_cols)
         while True:
-            # The nearer crossing (ties: the vertical line's), chosen without branches.
-            on_u = tu <= tv
-            t = tu if on_u else tv
-            if not (t < range_cells):
-                break
-            k = float(ku) if on_u else float(kv)
-            b = (bu + sbu * k) if on_u else (bv + sbv * k)
-            cell = np.floor(b)
-            idx = int((cell * stride_u + baseu + siu * k) if on_u else (cell * 1.0 + basev + siv * k))
-            if on_u:
+            # The nearer crossing (ties: the vertical line's).
+            if tu <= tv:
+                t = tu
+                if not (t < range_cells):
+                    break
+                b = bu + sbu * kuf
+                cell = np.floor(b)
+                idx = int(cell) * n_lines_cols + line_u
                 ku += 1
-                tu = t0u + stu * ku if ku < n_cross else np.inf
+                kuf += 1.0
+                line_u += step_line_u
+                tu = t0u + stu * kuf if ku < n_cross else np.inf
             else:
+                t = tv
+                if not (t < range_cells):
+                    break
+                b = bv + sbv * kvf
+                cell = np.floor(b)
+                idx = int(cell) + line_v
                 kv += 1
-                tv = t0v + stv * kv if kv < n_cross else np.inf
+                kvf += 1.0
+                line_v += step_line_v
+                tv = t0v + stv * kvf if kv < n_cross else np.inf
             frac = b - cell
-            idx = 0 if idx < 0 else (last if idx > last else idx)
-            lo = low[thr_off + idx]
-            if frac <= lo or frac >= high[thr_off + idx]:
+            # Clipped, so unsigned: indexes without the negative-index wrap.
+            idx = np.uint64(thr_off + (0 if idx < 0 else (last if idx > last else idx)))
+            lo = low[idx]
+            if frac <= lo or frac >= high[idx]:
                 best = t
                 graze = lo < 1.5
                 break

@@ -57,12 +57,24 @@ def _check_recording_path(path):
     return check_recording_path(path)
 
 
-def _recorder(path, blueprint="default", **properties):
+def _recorder(path, blueprint="default", recording_id=None, **properties):
     """A Recorder for `path` whose properties say what made it (kit version and the rest)."""
     from explore_kit.show.recording import Recorder  # Rerun: seconds to import
 
     return Recorder(path, properties={"kit_version": __version__, **properties},
-                    blueprint=blueprint)
+                    blueprint=blueprint, recording_id=recording_id)
+
+
+def _lock_recording(path, argv):
+    """The lock of a --rrd (None without one): a second run writing the same recording, from
+    another --out, is refused in one sentence naming the pid that writes it."""
+    from explore_kit.store.lock import RecordingLock
+
+    if path is None:
+        return None
+    lock = RecordingLock(path)
+    lock.acquire(" ".join(["explore-kit", *argv]))
+    return lock
 
 
 def _resume_command(argv: list[str]) -> str:
@@ -72,32 +84,51 @@ def _resume_command(argv: list[str]) -> str:
 
 
 def _continued_recording(path):
-    """A new recording beside `path` for a resumed run (name-2.rrd, name-3.rrd, ...), so the
-    episodes already in `path` stay; printed so the user can open both."""
-    number = 2
-    while (new := path.with_name(f"{path.stem}-{number}{path.suffix}")).exists():
-        number += 1
-    print(f"Resuming: the earlier episodes stay in {path}; the rest is recorded in {new} "
-          f"(open both with: rerun {path} {new}).")
-    return new
+    """The segment a resumed run records beside `path` (NAME-2.rrd, NAME-3.rrd, ...) under
+    `path`'s recording id, so the episodes already in `path` stay and the two join."""
+    from explore_kit.show.recording.recorder import next_segment, recording_id_of
+
+    return next_segment(path), recording_id_of(path)
+
+
+def _print_segments(first, segment) -> None:
+    """Once a resumed run's segment is written: where its episodes are, how to join them."""
+    from explore_kit.show.recording.recorder import join_command
+
+    if segment.exists():
+        print(f"Resumed: the earlier episodes stay in {first}; the rest is recorded in {segment} "
+              f"(open both with: rerun {first} {segment}; join them with: {join_command(first)}).")
 
 
 def _cmd_train(args) -> int:
-    from explore_kit.store.run_folder import RunFolder
     from explore_kit.learn.runtime import set_torch_for_small_nets
-    from explore_kit.learn.train import train
 
     set_torch_for_small_nets()
     config = _config(args.quick, args.episodes)
     if args.scale is not None:
         config = replace(config, curiosity=replace(config.curiosity, scale=args.scale))
-    rrd = _check_recording_path(args.rrd)
-    if rrd is not None and args.resume and rrd.exists():
-        rrd = _continued_recording(rrd)
+    first = _check_recording_path(args.rrd)
+    lock = _lock_recording(first, args.argv)
+    try:
+        return _train_recorded(args, config, first)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _train_recorded(args, config, first) -> int:
+    """`explore-kit train` once its recording (`first`, or None) is locked: a resumed run whose
+    recording exists records its segment beside it (`_continued_recording`)."""
+    from explore_kit.learn.train import train
+    from explore_kit.store.run_folder import RunFolder
+
+    rrd, recording_id = first, None
+    if first is not None and args.resume and first.exists():
+        rrd, recording_id = _continued_recording(first)
     folder = RunFolder(args.out, overwrite=args.overwrite, resume=args.resume,
                        resume_command=_resume_command(args.argv))
     recorder = _recorder(rrd, map=args.map, reward=args.reward, seed=args.seed,
-                         config=config.to_dict()) if rrd else None
+                         config=config.to_dict(), recording_id=recording_id) if rrd else None
     try:
         rows = train(config, map=args.map, reward=args.reward, seed=args.seed, out_dir=folder,
                      recorder=recorder, record_every=args.record_every)
@@ -114,14 +145,15 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_evaluate(args) -> int:
+            if rrd != first:
+                _print_segments(first, rrd)
     from explore_kit.learn.runtime import set_torch_for_small_nets
     from explore_kit.learn.train import evaluate
 
     set_torch_for_small_nets()
     config = _config(args.quick)
     rrd = _check_recording_path(args.rrd)
-    recorder = _recorder(rrd, map=args.map, policy=str(args.policy), seed=args.seed,
-                         config=config.to_dict()) if rrd else None
+    lock, recorder = _lock_recording(rrd, args.argv), None
     try:
         rows = evaluate(args.policy, map=args.map, episodes=args.episodes, seed=args.seed,
                         config=config, recorder=recorder, out_dir=args.out, progress=True)
@@ -131,11 +163,15 @@ def _cmd_evaluate(args) -> int:
     for row in rows:
         end = "collided" if row["collided"] else "time limit"
         print(f"episode {row['episode']}: {row['steps']:3d} steps ({end}), explored {row['coverage_m2']:.1f} m²")
+        recorder = _recorder(rrd, map=args.map, policy=str(args.policy), seed=args.seed,
+                             config=config.to_dict()) if rrd else None
     steps = [r["steps"] for r in rows]
     print(f"steps: max {max(steps)}, min {min(steps)}, mean {sum(steps) / len(steps):.1f}")
     if rrd:
         print(f"recording: {rrd}  (open it with: rerun {rrd})")
     return 0
+        if lock is not None:
+            lock.release()
 
 
 def _cmd_reproduce(args) -> int:
@@ -291,6 +327,15 @@ def _cmd_snapshot(args) -> int:
     return 0
 
 
+def _cmd_generate_map(args) -> int:
+    """One generated map (explore_kit.world.generate) written as the kit's YAML."""
+    from explore_kit.world.generate import generate, parse_size, write_map_yaml
+
+    occ = generate(args.seed, size_m=None if args.size is None else parse_size(args.size))
+    print(f"wrote {write_map_yaml(occ, args.out, overwrite=args.overwrite)}: {occ.description}")
+    return 0
+
+
 TEST_MAPS = ("map2", "real/tb3_sandbox", "real/depot")  # reproduce.TEST_MAPS, without importing torch
 BASELINE_NAMES = ("random", "spin", "reflex", "wall", "frontier")  # reproduce.BASELINE_NAMES
 EXECUTORS = ("local", "ray")  # executors.EXECUTORS
@@ -413,6 +458,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--episodes", type=_positive_int, default=3)
     demo.add_argument("--seed", type=_seed, default=0, help="0 to 2**32 - 1 (default 0)")
     demo.set_defaults(func=_cmd_demo)
+
+    gen = sub.add_parser("generate-map", help="a seeded training map (rooms, corridors, doors, clutter) as YAML")
+    gen.add_argument("--seed", type=_seed, required=True, help="train 0-999999, validation 1000000-1999999, "
+                     "test from 2000000 (explore_kit.world.generate)")
+    gen.add_argument("--out", required=True, help="the map file, NAME.yaml (load_map reads it)")
+    gen.add_argument("--size", metavar="WxH", help="width x height [m], e.g. 12x10 (default: drawn from the seed)")
+    gen.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    gen.set_defaults(func=_cmd_generate_map)
     return parser
 
 

@@ -1,4 +1,5 @@
-"""One process per folder: an exclusive lock, `folder/.lock`, with the holder's pid."""
+"""One process per folder: an exclusive lock, `folder/.lock`, with the holder's pid; one run
+per recording: `.NAME.rrd.lock` beside it (`RecordingLock`)."""
 
 from __future__ import annotations
 
@@ -32,8 +33,7 @@ class FolderLock:
                 handle.seek(0)
                 holder = handle.read().strip() or "another process"
                 handle.close()
-                raise FolderInUseError(f"Run folder '{self.path.parent}' is in use by {holder}: "
-                                   f"wait for it to end or stop it, then try again.")
+                raise FolderInUseError(self.in_use(holder))
             try:  # the holder we waited for may have removed the file: lock the one in place
                 same = os.fstat(handle.fileno()).st_ino == os.stat(self.path).st_ino
             except FileNotFoundError:
@@ -47,6 +47,11 @@ class FolderLock:
         handle.flush()
         self.handle = handle
 
+    def in_use(self, holder: str) -> str:
+        """The refusal, in one sentence naming what is locked and by whom."""
+        return (f"Run folder '{self.path.parent}' is in use by {holder}: wait for it to end or "
+                f"stop it, then try again.")
+
     def release(self) -> None:
         """Remove the lock file and let go of the lock (nothing if it is not held)."""
         if self.handle is None:
@@ -54,6 +59,22 @@ class FolderLock:
         self.path.unlink(missing_ok=True)
         self.handle.close()  # closing the file releases the flock
         self.handle = None
+
+
+class RecordingLock(FolderLock):
+    """An exclusive lock on one recording (`NAME.rrd` and its segments NAME-2.rrd, ...):
+    `.NAME.rrd.lock` beside it, so two runs (another --out, the same --rrd) never write into
+    one file. Released like a folder's lock, however its process ends."""
+
+    def __init__(self, recording):
+        recording = Path(recording)
+        self.recording = recording
+        self.path = recording.with_name(f".{recording.name}.lock")
+        self.handle = None
+
+    def in_use(self, holder: str) -> str:
+        return (f"Recording '{self.recording}' is being written by {holder}: choose another "
+                f"--rrd, or wait for that run to end.")
 
 
 def _try_lock(handle, path: Path) -> bool:

@@ -4,12 +4,19 @@
 to Rerun with one `send_columns` call per entity at the end of each episode, every
 `flush_every` steps, and on `flush()`/`close()`. A live notebook viewer therefore updates in
 batches, not every step. The entity tree is described in entities.py.
+
+A `.rrd` file is flushed to the operating system at the end of every episode (`log_episode`),
+so a run killed at any moment leaves a recording that reads back (`reading.read_recording`)
+to its last finished episode; only `close()` writes the footer `rerun rrd verify` checks. A
+resumed run records its segment beside the first (`next_segment`: NAME-2.rrd, ...) under the
+same recording id, and `join_command` is the `rerun rrd merge` that makes them one file.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import shlex
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,6 +29,7 @@ from explore_kit.show.recording.entities import (CURVE_KEYS, EXPLORED_OPACITY, E
                        ROBOT_RADIUS_M, SCAN_COLOR, MapExtent, clean_root, curve_color, entity,
                        root_color, series_name)
 from explore_kit.show.recording.properties import property_values, send_properties
+from explore_kit.show.recording.reading import first_recording_entry
 
 
 def check_recording_path(path) -> Path:
@@ -42,6 +50,49 @@ def check_recording_path(path) -> Path:
     if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
         raise ValueError(f"Cannot write recording '{path}': no write permission.")
     return path
+
+
+def _segment_number(path: Path, first: Path) -> int | None:
+    """2 for NAME-2.rrd beside NAME.rrd, None for any other name."""
+    tail = path.stem[len(first.stem) + 1:]
+    if path.stem.startswith(first.stem + "-") and tail.isdigit() and not tail.startswith("0"):
+        return int(tail)
+    return None
+
+
+def recording_id_of(path) -> str | None:
+    """The recording id of a `.rrd` file (None: missing, empty or unreadable)."""
+    try:
+        return first_recording_entry(path).recording_id
+    except Exception:  # missing, empty, cut before its first message, not a recording
+        return None
+
+
+def recording_segments(path) -> list[Path]:
+    """NAME.rrd and the segments resumed runs wrote beside it under its recording id
+    (NAME-2.rrd, NAME-3.rrd, ...), in order; [] if NAME.rrd does not exist."""
+    first = Path(path)
+    same = recording_id_of(first)
+    if same is None:
+        return []
+    numbered = [(n, p) for p in first.parent.glob(f"{first.stem}-*{first.suffix}")
+                if (n := _segment_number(p, first)) is not None]
+    return [first] + [p for _, p in sorted(numbered) if recording_id_of(p) == same]
+
+
+def next_segment(path) -> Path:
+    """The file a resumed run records into when NAME.rrd exists: the first free NAME-N.rrd."""
+    first, number = Path(path), 2
+    while (segment := first.with_name(f"{first.stem}-{number}{first.suffix}")).exists():
+        number += 1
+    return segment
+
+
+def join_command(path) -> str:
+    """The command that joins NAME.rrd and its segments into one file, NAME-joined.rrd."""
+    first = Path(path)
+    joined = first.with_name(f"{first.stem}-joined{first.suffix}")
+    return shlex.join(["rerun", "rrd", "merge", *map(str, recording_segments(first)), "-o", str(joined)])
 
 
 @dataclass
@@ -212,7 +263,8 @@ class Recorder:
         Keys of CURVE_KEYS that are missing, not numbers, or NaN are skipped. The episode index
         is row["episode"] (else the count of rows logged for this root). Call it after the
         episode's `log_step` calls (if any): it sends them, and row["steps"] advances
-        `total_step` also for episodes whose steps were not logged.
+        `total_step` also for episodes whose steps were not logged. A `.rrd` file then holds
+        the whole episode (flushed, waited for), so a kill after this call loses none of it.
         """
         root = self._use(root)
         state = self._roots[root]
@@ -246,6 +298,8 @@ class Recorder:
                                                       names=series_name(root, key)), static=True)
             self._stream.log(path, rr.Scalars(value))
         self._stream.reset_time()
+        if self._writing:
+            self._stream.flush()  # blocks until the episode is in the file
 
     def flush(self) -> None:
         """Send every buffered step to Rerun and wait until it reached the file or viewer."""

@@ -137,6 +137,8 @@ def _train_recorded(args, config, first) -> int:
     finally:
         if recorder is not None:
             recorder.close()
+            if rrd != first:
+                _print_segments(first, rrd)
     best = max(rows, key=lambda r: r["steps"]) if rows else None
     if best:
         print(f"done: {len(rows)} episodes; longest episode {best['steps']} steps "
@@ -145,8 +147,6 @@ def _train_recorded(args, config, first) -> int:
 
 
 def _cmd_evaluate(args) -> int:
-            if rrd != first:
-                _print_segments(first, rrd)
     from explore_kit.learn.runtime import set_torch_for_small_nets
     from explore_kit.learn.train import evaluate
 
@@ -155,23 +155,23 @@ def _cmd_evaluate(args) -> int:
     rrd = _check_recording_path(args.rrd)
     lock, recorder = _lock_recording(rrd, args.argv), None
     try:
+        recorder = _recorder(rrd, map=args.map, policy=str(args.policy), seed=args.seed,
+                             config=config.to_dict()) if rrd else None
         rows = evaluate(args.policy, map=args.map, episodes=args.episodes, seed=args.seed,
                         config=config, recorder=recorder, out_dir=args.out, progress=True)
     finally:
         if recorder is not None:
             recorder.close()
+        if lock is not None:
+            lock.release()
     for row in rows:
         end = "collided" if row["collided"] else "time limit"
         print(f"episode {row['episode']}: {row['steps']:3d} steps ({end}), explored {row['coverage_m2']:.1f} m²")
-        recorder = _recorder(rrd, map=args.map, policy=str(args.policy), seed=args.seed,
-                             config=config.to_dict()) if rrd else None
     steps = [r["steps"] for r in rows]
     print(f"steps: max {max(steps)}, min {min(steps)}, mean {sum(steps) / len(steps):.1f}")
     if rrd:
         print(f"recording: {rrd}  (open it with: rerun {rrd})")
     return 0
-        if lock is not None:
-            lock.release()
 
 
 def _cmd_reproduce(args) -> int:

@@ -15,6 +15,7 @@ import numpy as np
 
 from explore_kit import __version__
 from explore_kit.config import paper
+from explore_kit.config import SIMS, default_sim
 from explore_kit.config import quick as quick_preset
 from explore_kit.world.env import ExploreEnv
 
@@ -46,6 +47,13 @@ def _cmd_demo(args) -> int:
 def _config(quick: bool, episodes: int | None = None):
     config = quick_preset() if quick else paper()
     return config if episodes is None else replace(config, episodes=episodes)
+
+
+def _with_sim(config, sim: str | None):
+    """`config` in the world `sim` (--sim); None: pybullet where it imports, else the twin,
+    said once (config.default_sim). The config's sim is the world that runs."""
+    sim = default_sim() if sim is None else sim
+    return config if sim == config.env.sim else replace(config, env=replace(config.env, sim=sim))
 
 
 def _check_recording_path(path):
@@ -104,7 +112,7 @@ def _cmd_train(args) -> int:
     from explore_kit.learn.runtime import set_torch_for_small_nets
 
     set_torch_for_small_nets()
-    config = _config(args.quick, args.episodes)
+    config = _with_sim(_config(args.quick, args.episodes), args.sim)
     if args.scale is not None:
         config = replace(config, curiosity=replace(config.curiosity, scale=args.scale))
     first = _check_recording_path(args.rrd)
@@ -151,7 +159,7 @@ def _cmd_evaluate(args) -> int:
     from explore_kit.learn.train import evaluate
 
     set_torch_for_small_nets()
-    config = _config(args.quick)
+    config = _with_sim(_config(args.quick), args.sim)
     rrd = _check_recording_path(args.rrd)
     lock, recorder = _lock_recording(rrd, args.argv), None
     try:
@@ -177,7 +185,8 @@ def _cmd_evaluate(args) -> int:
 def _cmd_reproduce(args) -> int:
     from explore_kit.experiments.reproduce import reproduce, summary_table
 
-    config = _config(args.quick, args.episodes)
+    config = _with_sim(_config(args.quick, args.episodes), args.train_sim)
+    test_sim = _with_sim(config, args.test_sim).env.sim
     rrd = _check_recording_path(args.rrd) if args.rrd else None
 
     def side_by_side_recorder(path):
@@ -190,7 +199,7 @@ def _cmd_reproduce(args) -> int:
                         overwrite=args.overwrite, resume=args.resume, recorder_factory=factory,
                         maps=args.maps, baselines=args.baselines,
                         resume_command=_resume_command(args.argv),
-                        executor=args.executor, address=args.address)
+                        executor=args.executor, address=args.address, test_sim=test_sim)
     print()
     print(summary_table(summary))
     wall = summary["wall_s"]
@@ -206,7 +215,7 @@ def _cmd_compare(args) -> int:
     from explore_kit.evaluate.compare import markdown
     from explore_kit.experiments.comparison import compare
 
-    config = _config(args.quick).env
+    config = _with_sim(_config(args.quick), args.sim).env
     result = compare(args.policies, args.maps, episodes=args.episodes, out_dir=args.out,
                      config=config, jobs=args.jobs)
     print(markdown(result))
@@ -366,6 +375,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--record-every", type=_non_negative_int, default=50, metavar="N",
                        help="per-step data every N episodes in the recording, 0: never (curves "
                             "always; default 50)")
+    train.add_argument("--sim", choices=SIMS, help="the world it trains in: pybullet (the kit's "
+                       "physics, the default where it imports) or twin (the numba twin)")
     train.set_defaults(func=_cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="run a saved policy greedily on a map")
@@ -377,6 +388,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--out", help="folder for test.csv")
     evaluate.add_argument("--quick", action="store_true", help="the quick preset's episode length")
     evaluate.add_argument("--rrd", metavar="PATH", help="write a Rerun recording here")
+    evaluate.add_argument("--sim", choices=SIMS, help="the world it is tested in: pybullet (the "
+                          "default where it imports) or twin")
     evaluate.set_defaults(func=_cmd_evaluate)
 
     rep = sub.add_parser("reproduce", help="the paper: both rewards on Map-1, tests on Map-2")
@@ -401,6 +414,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--address", metavar="ADDR",
                      help="with --executor ray: a Ray cluster's head (host:port, ray://host:port "
                           "or auto); default: a Ray started on this machine")
+    rep.add_argument("--train-sim", choices=SIMS, help="the world the runs train in: pybullet "
+                     "(the default where it imports) or twin")
+    rep.add_argument("--test-sim", choices=SIMS, help="the world the policies and baselines are "
+                     "tested in (default: pybullet where it imports, else twin)")
     rep.set_defaults(func=_cmd_reproduce)
 
     cmp_ = sub.add_parser("compare", help="policies from the same fixed starts, with intervals")
@@ -413,6 +430,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--out", help="folder for compare.md, .csv, .json and the figures")
     cmp_.add_argument("--jobs", type=_positive_int, help="parallel processes (default: one per core)")
     cmp_.add_argument("--quick", action="store_true", help="the quick preset's episode length")
+    cmp_.add_argument("--sim", choices=SIMS, help="the world the policies run in: pybullet (the "
+                      "default where it imports) or twin")
     cmp_.set_defaults(func=_cmd_compare)
 
     stu = sub.add_parser("study", help="six curiosity/coverage arms x N seeds, with intervals")

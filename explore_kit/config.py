@@ -8,8 +8,10 @@ section "Choices and departures from the paper".
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 import os
+import warnings
 from dataclasses import asdict, dataclass, field, replace
 
 
@@ -46,6 +48,16 @@ class EnvConfig:
     """Free distance kept around a random start pose [m] (used when a map gives no start)."""
     random_start: bool = False
     """Start each episode at a random free pose instead of the map's `start`."""
+    sim: str = "pybullet"
+    """The world the robot runs in (not in the paper): "pybullet" (explore_kit.world.sim, the
+    kit's physics: the walls as a mesh, the robot's URDF, contacts; every run in results/) or
+    "twin" (explore_kit.world.twin: the numba twin, the motion fitted to pybullet's, the
+    LiDAR marched on the grid, the body box against the wall cells; much faster per step).
+    What a run's config says is what it ran in: where pybullet is missing, the CLI and
+    `from_environment()` pick "twin" and say so once (SIMS, `default_sim`)."""
+
+    def __post_init__(self):
+        check_choice(self.sim, SIMS, "sim")
 
     @property
     def substeps(self) -> int:
@@ -225,8 +237,42 @@ def quick_mode() -> bool:
 
 
 def from_environment() -> TrainConfig:
-    """`quick()` if EXPLORE_KIT_QUICK=1 is set, else `paper()`: what notebooks use."""
-    return quick() if quick_mode() else paper()
+    """`quick()` if EXPLORE_KIT_QUICK=1 is set, else `paper()`: what notebooks use. Its world
+    is `default_sim()`: pybullet where it imports, else the twin (said once)."""
+    config = quick() if quick_mode() else paper()
+    sim = default_sim()
+    return config if sim == config.env.sim else replace(config, env=replace(config.env, sim=sim))
+
+
+SIMS = ("pybullet", "twin")
+"""The worlds a robot can run in (EnvConfig.sim)."""
+
+TWIN_FALLBACK = ("pybullet is not installed on this platform: the kit runs on the twin world "
+                 "(sim='twin')")
+"""What the kit says, once per process, when it runs on the twin because pybullet is missing."""
+
+_fallback_said = False
+
+
+def pybullet_imports() -> bool:
+    """True if pybullet can be imported in this process."""
+    try:
+        importlib.import_module("pybullet")
+    except ImportError:
+        return False
+    return True
+
+
+def default_sim() -> str:
+    """The world of a default config: 'pybullet' where pybullet imports, else 'twin', with a
+    RuntimeWarning (TWIN_FALLBACK) the first time in this process."""
+    global _fallback_said
+    if pybullet_imports():
+        return "pybullet"
+    if not _fallback_said:
+        _fallback_said = True
+        warnings.warn(TWIN_FALLBACK, RuntimeWarning, stacklevel=3)
+    return "twin"
 
 
 def default_jobs() -> int:

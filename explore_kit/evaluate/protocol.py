@@ -19,13 +19,15 @@ from explore_kit.world.episodes import MILESTONES, EpisodeResult, run_test_episo
 
 def run_on_starts(policy, map_name, starts: np.ndarray, config: EnvConfig | None = None,
                   first_index: int = 0, seed: int = 0, recorder=None, root: str = "") -> list[EpisodeResult]:
-    """`policy` from every pose in `starts`, one episode each, in one env of `map_name`.
+    """`policy` from every pose in `starts`, one episode each, in one env of `map_name`, in
+    the world config.sim names.
 
     Episode i uses seed seed + first_index + i for the policy's own randomness, so a set split
     over processes gives the same episodes as one run through it. With a recorder the map and
     every step go into it under `root` (episode i as episode first_index + i).
     """
-    env = ExploreEnv(map_name, config if config is not None else EnvConfig())
+    config = config if config is not None else EnvConfig()
+    env = ExploreEnv(map_name, config, sim=config.sim)  # the world config.sim names
     if recorder is not None:
         recorder.log_map(env.map, root=root)
     try:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -88,14 +89,23 @@ def evaluate_baseline(out_dir, name: str, map_name, config: TrainConfig) -> Path
     return path
 
 
+def in_sim(config: TrainConfig, sim: str | None) -> TrainConfig:
+    """`config` in the world `sim` ("pybullet" or "twin"; None: config's own)."""
+    if sim is None or sim == config.env.sim:
+        return config
+    return replace(config, env=replace(config.env, sim=sim))
+
+
 def train_and_test(config: TrainConfig, runs, progress, overwrite: bool, resume: bool, maps,
-                   commit, command: str, selections=tuple(SELECTION_FILES)) -> list[str]:
+                   commit, command: str, selections=tuple(SELECTION_FILES),
+                   test_sim: str | None = None) -> list[str]:
     """Training runs as one population in one process (`population.train_population`: their
     networks stacked, each run's folder as `train` writes it), then each run's tests of
     `selections` on `maps` (none if maps is empty). runs: (reward, seed, folder) or
     (reward, seed, folder, config), a run's config defaulting to `config`. A complete run of
     the same config is kept, an unfinished one is resumed when asked; command is printed
-    when a run is cut. Returns the run folders."""
+    when a run is cut. test_sim: the world the tests run in (None: each run's own,
+    config.env.sim). Returns the run folders."""
     runs = [(run[0], run[1], Path(run[2]), run[3] if len(run) > 3 else config) for run in runs]
     todo = []
     for reward, seed, out, run_config in runs:
@@ -111,7 +121,7 @@ def train_and_test(config: TrainConfig, runs, progress, overwrite: bool, resume:
     train_s = time.perf_counter() - start
     members = [str(spec.out_dir.path) for spec in todo]
     for reward, seed, out, run_config in runs:
-        evaluate_run(out, run_config, maps, selections)
+        evaluate_run(out, in_sim(run_config, test_sim), maps, selections)
         if str(out) in members:
             (out / MADE_BY_FILE).write_text(json.dumps(
                 {"commit": commit[0], "uncommitted_changes": commit[1], "train_s": train_s,
@@ -172,7 +182,8 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
               jobs: int | None = None, progress: bool = True, overwrite: bool = False,
               resume: bool = False, recorder_factory=None, maps=TEST_MAPS,
               baselines=BASELINE_NAMES, resume_command: str | None = None,
-              executor: str = "local", address: str | None = None) -> dict:
+              executor: str = "local", address: str | None = None,
+              test_sim: str | None = None) -> dict:
     """Train both rewards for every seed on Map-1, test the selected policies and the
     baselines on every map in `maps` from its fixed start set.
 
@@ -181,10 +192,13 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
     seed's two policies side by side in out_dir/test_map2.rrd. The folder is locked while
     this runs (`store.lock.FolderLock`); resume_command is printed when a run is cut.
     executor, address: where the runs execute (`executors.run_tasks`: a local process pool by
-    default, or Ray); checked before anything runs.
+    default, or Ray); checked before anything runs. The runs train in config.env.sim and their
+    policies and the baselines are tested in test_sim (None: the same world; e.g. train in
+    "twin", test in "pybullet"); manifest.json records both.
     """
     check_executor(executor, address)
     config = config if config is not None else paper()
+    test_sim = in_sim(config, test_sim).env.sim  # checked (EnvConfig.sim) before anything runs
     check_inputs([(reward, config) for reward in REWARDS], maps, baselines, config.env)
     out = Path(out_dir)
     if (out / "summary.json").exists() and not (overwrite or resume):
@@ -197,39 +211,45 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
         return _reproduce(out, seeds, config, jobs, progress, overwrite, resume,
                           recorder_factory, maps, baselines,
                           resume_command or f"reproduce(out_dir={str(out)!r}, resume=True)",
-                          executor, address)
+                          executor, address, test_sim)
     finally:
         lock.release()
 
 
 def _reproduce(out: Path, seeds, config, jobs, progress, overwrite, resume, recorder_factory,
-               maps, baselines, resume_command, executor="local", address=None) -> dict:
+               maps, baselines, resume_command, executor="local", address=None,
+               test_sim=None) -> dict:
     start = time.perf_counter()
+    test_config = in_sim(config, test_sim)
     commit = git_commit()  # the code that trains, read before anything runs
     jobs = jobs or default_jobs()
     # One population per core, each with its own progress-bar line.
     tasks = [("population", (config, group, i if progress else False, overwrite, resume,
-                              tuple(maps), commit, resume_command))
+                              tuple(maps), commit, resume_command, tuple(SELECTION_FILES),
+                              test_config.env.sim))
              for i, group in enumerate(populations(out, seeds, jobs))]
-    tasks += [("baseline", (out, name, map_name, config)) for name in baselines for map_name in maps]
+    tasks += [("baseline", (out, name, map_name, test_config)) for name in baselines
+              for map_name in maps]
     run_tasks(tasks, _run_task, executor=executor, address=address, jobs=jobs)
     train_s = time.perf_counter() - start
 
     if recorder_factory is not None:
-        record_side_by_side(out, seeds[0], config, recorder_factory)
-    summary = summarize(out, seeds, config)
+        record_side_by_side(out, seeds[0], test_config, recorder_factory)
+    summary = summarize(out, seeds, config, test_config)
     summary["kit"] = kit_report(out, seeds, config, maps, baselines)
     summary["wall_s"] = {"train": train_s, "total": time.perf_counter() - start, "jobs": jobs}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "summary.md").write_text(summary_markdown(summary) + "\n")
     save_all(out)
-    write_manifest(out, seeds, config, summary["wall_s"], commit)
+    write_manifest(out, seeds, config, summary["wall_s"], commit, test_config.env.sim)
     return summary
 
 
-def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=None) -> Path:
+def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=None,
+                   test_sim: str | None = None) -> Path:
     """manifest.json: the command, commit (as `git_commit()` returns it when this call began),
-    seeds, config, package versions and wall time; every earlier call that worked on the same
+    seeds, config (its env.sim the world the runs trained in), test_sim (the world of the
+    tests), package versions and wall time; every earlier call that worked on the same
     folder (a cut run resumed) in `invocations`, and the commit each run trained at."""
     commit, uncommitted = commit if commit is not None else git_commit()
     command = invocation_command()
@@ -248,6 +268,7 @@ def write_manifest(out: Path, seeds, config: TrainConfig, wall_s: dict, commit=N
         "uncommitted_changes": uncommitted,
         "seeds": list(seeds),
         "config": config.to_dict(),
+        "test_sim": test_sim if test_sim is not None else config.env.sim,
         "versions": package_versions(),
         "cpu": cpu_platform(),
         "wall_s": wall_s,
@@ -280,8 +301,11 @@ def _stats(values) -> dict:
             "per_seed": [float(v) for v in values]}
 
 
-def summarize(out: Path, seeds, config: TrainConfig) -> dict:
-    """Per reward, mean and spread over seeds of the numbers the paper reports, plus ours."""
+def summarize(out: Path, seeds, config: TrainConfig, test_config: TrainConfig | None = None) -> dict:
+    """Per reward, mean and spread over seeds of the numbers the paper reports, plus ours.
+    The random policy runs on Map-1 in the training world (config) and on Map-2 in the
+    test world (test_config, default config)."""
+    test_config = test_config if test_config is not None else config
     summary = {"seeds": list(seeds), "episodes": config.episodes, "eval_episodes": config.eval_episodes}
     for reward in REWARDS:
         train_rows = [read_log(run_dir(out, reward, s) / LOG_FILE) for s in seeds]
@@ -297,8 +321,8 @@ def summarize(out: Path, seeds, config: TrainConfig) -> dict:
             "test_mean_coverage_m2": _stats([np.mean([r["explored_m2"] for r in rows]) for rows in test_rows]),
             "paper": PAPER_NUMBERS[reward],
         }
-    for name in ("map1", "map2"):
-        rows = random_policy_baseline(name, episodes=100, seed=0, config=config)
+    for name, world in (("map1", config), ("map2", test_config)):
+        rows = random_policy_baseline(name, episodes=100, seed=0, config=world)
         summary[f"random_{name}"] = {
             "mean_steps": float(np.mean([r["steps"] for r in rows])),
             "mean_coverage_m2": float(np.mean([r["coverage_m2"] for r in rows])),

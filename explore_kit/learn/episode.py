@@ -18,8 +18,11 @@ from explore_kit.world.env import ExploreEnv
 
 
 def make_env(map_name, config: TrainConfig) -> ExploreEnv:
-    """The env of a run: the map, the run's EnvConfig, and random starts if the run asks."""
-    return ExploreEnv(map_name, replace(config.env, random_start=config.random_start))
+    """The env of a run: the map, the run's EnvConfig, and random starts if the run asks; in
+    the world config.env.sim names, always (never the fallback of an env given no sim: a run
+    whose config says pybullet is refused where pybullet is missing)."""
+    return ExploreEnv(map_name, replace(config.env, random_start=config.random_start),
+                      sim=config.env.sim)
 
 
 class EpisodeSums:

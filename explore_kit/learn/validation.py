@@ -32,7 +32,7 @@ class Validator:
     def __init__(self, map_name, config: TrainConfig):
         self.every, self.n_beams = config.validation_every, config.env.n_beams
         self.starts = load_start_set(map_name, "validation", config.env)[: config.validation_starts]
-        self.env = ExploreEnv(map_name, config.env)
+        self.env = ExploreEnv(map_name, config.env, sim=config.env.sim)
 
     def due(self, episode: int) -> bool:
         """True after every `every`-th episode (episode counts from 0)."""
@@ -79,7 +79,7 @@ def evaluate(policy, map="map2", episodes: int | None = None, seed: int = 0, rec
     if not isinstance(policy, Policy):
         policy = (q_policy(policy, config.env.n_beams) if isinstance(policy, QNetwork)
                   else load_q_policy(policy, n_beams=config.env.n_beams))
-    env = ExploreEnv(map, config.env)
+    env = ExploreEnv(map, config.env, sim=config.env.sim)  # the world config.env.sim names
     if recorder is not None:
         recorder.log_map(env.map, root=root)
 

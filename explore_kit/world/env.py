@@ -3,22 +3,27 @@
 Observation: the 200 LiDAR ranges divided by the maximum range, float32 in [0, 1] (S_t).
 Actions: 0 forward, 1 rotate left, 2 rotate right (Sec. III-C).
 Reward: Eq. 8, -100 on collision and 0 otherwise; a collision ends the episode.
-World: `sim="pybullet"` (the default, the kit's physics) or `sim="twin"` (the numba twin of
-explore_kit.world.twin, one robot of a TwinWorld behind the same observation, reward,
-termination and info). Where pybullet cannot be imported (it has wheels for Linux x86-64
-only) the default is the twin, said once per process (`default_sim`). The batched twin, K
-robots in one env, is explore_kit.world.vector_env.TwinVectorEnv.
+World: the config's `EnvConfig.sim`, "pybullet" (the default, the kit's physics) or "twin"
+(the numba twin of explore_kit.world.twin, one robot of a TwinWorld behind the same
+observation, reward, termination and info); ExploreEnv's own `sim` argument, when given,
+overrides it (and env.config.sim then says what runs). Where pybullet cannot be imported (it
+has wheels for Linux x86-64 only) an env given no `sim` argument runs on the twin, said once
+per process (`config.default_sim`); an explicit sim="pybullet" is refused in one sentence.
+A run (learn.episode.make_env, the validation and test envs) always passes its config's
+sim explicitly, so a run's config.json says the world it ran in. The batched twin, K robots
+in one env, is explore_kit.world.vector_env.TwinVectorEnv.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
 
-from explore_kit.config import EnvConfig
+# SIMS (the worlds an env can run on) and TWIN_FALLBACK are the config's, imported here too.
+from explore_kit.config import SIMS, TWIN_FALLBACK, EnvConfig, default_sim  # noqa: F401
 from explore_kit.world.coverage import CoverageGrid
 from explore_kit.world.maps import OccupancyMap, check_start, load_map, resolve_map_path, world_to_cell
 from explore_kit.world.sim import (World, beam_angles_rad, beam_endpoints, has_pybullet,
@@ -26,29 +31,6 @@ from explore_kit.world.sim import (World, beam_angles_rad, beam_endpoints, has_p
 
 BEFORE_RESET = "Cannot call env.step() before calling env.reset()"
 """gymnasium's own words (the OrderEnforcing wrapper's ResetNeeded)."""
-
-
-SIMS = ("pybullet", "twin")
-"""The worlds an ExploreEnv (and the vector env) can run on."""
-
-
-TWIN_FALLBACK = ("pybullet is not installed on this platform: the kit runs on the twin world "
-                 "(sim='twin')")
-"""What ExploreEnv says, once per process, when it runs on the twin because pybullet is missing."""
-
-_fallback_said = False
-
-
-def default_sim() -> str:
-    """'pybullet' where pybullet imports, else 'twin', with a RuntimeWarning (TWIN_FALLBACK)
-    the first time in this process."""
-    global _fallback_said
-    if has_pybullet():
-        return "pybullet"
-    if not _fallback_said:
-        _fallback_said = True
-        warnings.warn(TWIN_FALLBACK, RuntimeWarning, stacklevel=3)
-    return "twin"
 
 
 def check_sim(sim) -> str:
@@ -162,7 +144,8 @@ class ExploreEnv(gym.Env):
     first `reset`, or after an episode ended (terminated or truncated), raises
     gymnasium.error.ResetNeeded. The map's `start` is checked against the robot's body and
     config.start_clearance_m (`maps.check_start`) the first time an episode starts from it.
-    `sim=None` is "pybullet" where pybullet imports and "twin" elsewhere (`default_sim`).
+    `sim=None` is config.sim (EnvConfig's default "pybullet"), or "twin" where pybullet does
+    not import (`default_sim`); a given `sim` overrides config.sim.
     `sim="twin"` runs the robot in the numba twin (a TwinWorld of one robot; its map and
     config must be representable, `twin.check_representable`; no "human" render mode).
     """
@@ -173,13 +156,19 @@ class ExploreEnv(gym.Env):
                  render_mode: str | None = None, sim: str | None = None):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}.")
-        sim = self.sim = check_sim(default_sim() if sim is None else sim)
+        self.config = config if config is not None else EnvConfig()
+        if sim is None:
+            sim = self.config.sim
+            if sim == "pybullet" and not has_pybullet():
+                sim = default_sim()  # the twin, said once per process
+        sim = self.sim = check_sim(sim)
+        if sim != self.config.sim:
+            self.config = replace(self.config, sim=sim)
         if sim == "pybullet":
             require_pybullet()  # an ImportError in one sentence where pybullet is missing
         if sim == "twin" and render_mode == "human":
             raise ValueError("render_mode='human' opens pybullet's window, which sim='twin' does "
                              "not have: use render_mode='rgb_array'.")
-        self.config = config if config is not None else EnvConfig()
         self.map = load_map(map)
         self._map_source = (f"Map '{self.map.name}'" if isinstance(map, OccupancyMap)
                             else f"Map file '{resolve_map_path(map)}'")

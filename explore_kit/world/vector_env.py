@@ -50,7 +50,7 @@ def make_vector_env(num_envs: int = 1, map: str | OccupancyMap = "map1",
             f"not {num_envs}: use sim='twin', or vectorization_mode='async' for pybullet worlds "
             f"in several processes.")
     return gym.vector.SyncVectorEnv(
-        [partial(ExploreEnv, map, config, render_mode) for _ in range(num_envs)],
+        [partial(ExploreEnv, map, config, render_mode, sim) for _ in range(num_envs)],
         autoreset_mode=AutoresetMode.NEXT_STEP)
 
 

@@ -5,7 +5,6 @@ import random
 import signal
 import subprocess
 import sys
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -33,6 +32,68 @@ def without_wall_time(path: Path) -> list[str]:
     return [line.rsplit(",", 1)[0] for line in path.read_text().splitlines()]
 
 
+# `explore-kit train` that stops at a chosen moment of its run, says "ready" on stdout and waits
+# there to be killed, so a test signals it at that moment however loaded the machine is.
+# argv: EPISODE KIND K, then train's arguments. The moment follows the checkpoint of episode
+# EPISODE - 1 (or the start, if the run starts there or later): "log" after the next log row is written, before its
+# checkpoint; "replay" when the next checkpoint is on disk and replay.npy is not yet patched;
+# "step" after the K-th transition stored (mid-episode).
+HELD = """
+import sys, time
+from explore_kit.learn.learner import Learner
+from explore_kit.learn.run import Run
+from explore_kit.store import run_folder
+episode, kind, k = int(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+armed, stored, checkpointing = False, [0], [False]
+def start(cls, *args, _start=Run.start.__func__, **kwargs):
+    global armed
+    run = _start(cls, *args, **kwargs)
+    armed = run.episode >= episode  # a resumed run may begin past EPISODE - 1
+    return run
+def hold():
+    print("ready", flush=True)
+    while True:
+        time.sleep(60)
+def log_episode(self, row, _log=run_folder.RunFolder.log_episode):
+    _log(self, row)
+    if armed and kind == "log":
+        hold()
+def save_checkpoint(self, state, buffer, added, _save=run_folder.RunFolder.save_checkpoint):
+    global armed
+    checkpointing[0] = armed
+    _save(self, state, buffer, added)
+    checkpointing[0] = False
+    armed = armed or state["episode"] >= episode
+def patch_replay_file(*args, _patch=run_folder.patch_replay_file):
+    if checkpointing[0] and kind == "replay":
+        hold()
+    return _patch(*args)
+def store(self, *args, _store=Learner.store, **kwargs):
+    _store(self, *args, **kwargs)
+    if armed and kind == "step":
+        stored[0] += 1
+        if stored[0] == k:
+            hold()
+Run.start = classmethod(start)
+run_folder.RunFolder.log_episode = log_episode
+run_folder.RunFolder.save_checkpoint = save_checkpoint
+run_folder.patch_replay_file = patch_replay_file
+Learner.store = store
+from explore_kit.cli import main
+sys.exit(main(sys.argv[4:]))
+"""
+
+
+def held_train(moment: tuple, args: list[str]) -> subprocess.Popen:
+    """`explore-kit train ARGS` held at `moment` (EPISODE, KIND, K; see HELD), once it is there."""
+    process = subprocess.Popen([sys.executable, "-c", HELD, *map(str, moment), *args],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if process.stdout.readline().strip() != "ready":
+        process.kill()
+        raise AssertionError(f"the run ended before {moment}: {process.communicate()[1]}")
+    return process
+
+
 def test_a_run_killed_five_times_and_resumed_ends_as_if_never_interrupted(tmp_path):
     """SIGKILL and SIGINT at random moments, five times in a row; each time the run goes on
     with --resume, and in the end its logs and policies are those of an uninterrupted run."""
@@ -42,15 +103,13 @@ def test_a_run_killed_five_times_and_resumed_ends_as_if_never_interrupted(tmp_pa
     targets = sorted(chance.sample(range(1, 11), 5))
     kills = 0
     for attempt, target in enumerate(targets):
-        args = CLI + RUN + ["--out", str(cut)] + (["--resume"] if attempt else [])
-        process = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        while rows(cut / "log.csv") < target and process.poll() is None:
-            time.sleep(0.005)
-        time.sleep(chance.uniform(0.0, 0.08))  # anywhere: mid-episode, mid-checkpoint, ...
-        if process.poll() is None:
-            process.send_signal(signal.SIGKILL if attempt % 2 == 0 else signal.SIGINT)
-            kills += 1
-        process.wait(timeout=60)
+        args = RUN + ["--out", str(cut)] + (["--resume"] if attempt else [])
+        # anywhere: mid-episode, between a log row and its checkpoint, mid-checkpoint
+        moment = (target, chance.choice(["step", "log", "replay"]), chance.randint(1, 20))
+        process = held_train(moment, args)
+        process.send_signal(signal.SIGKILL if attempt % 2 == 0 else signal.SIGINT)
+        kills += 1
+        process.communicate()  # it ends: killed, or Ctrl-C's resume hint
     assert kills == 5
     resumed = subprocess.run(CLI + RUN + ["--out", str(cut), "--resume"], capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
@@ -63,12 +122,9 @@ def test_a_run_killed_five_times_and_resumed_ends_as_if_never_interrupted(tmp_pa
 
 def test_ctrl_c_prints_a_resume_command_that_works_when_pasted(tmp_path):
     out = tmp_path / "run"
-    process = subprocess.Popen(CLI + RUN + ["--out", str(out)], stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
-    while rows(out / "log.csv") < 2 and process.poll() is None:
-        time.sleep(0.005)
+    process = held_train((2, "step", 5), RUN + ["--out", str(out)])  # in episode 2
     process.send_signal(signal.SIGINT)
-    stdout, _ = process.communicate(timeout=60)
+    stdout, _ = process.communicate()
     command = stdout.split("Resume with: ")[1].strip()
     assert command.startswith("explore-kit train --quick --episodes 12") and command.endswith("--resume")
     words = command.split()[1:]

@@ -174,3 +174,30 @@ def test_a_full_disk_on_resume_is_one_sentence_not_a_sigbus_and_changes_nothing(
     monkeypatch.chdir(tmp_path)
     assert main(["train", *args, "--resume"]) == 0  # room again: the run goes on
     assert np.loadtxt(tmp_path / "run" / "log.csv", delimiter=",", skiprows=1).shape[0] == 4
+
+
+@pytest.mark.parametrize("content", [b"", b"PK\x03\x04cut", b"\x80\x04not an npz", b"npz?"])
+def test_damaged_coverage_curves_are_one_sentence_naming_the_file(tmp_path, content):
+    from explore_kit.evaluate.protocol import load_results
+
+    (tmp_path / "test.csv").write_text("episode,steps\n0,10\n")
+    (tmp_path / "test.npz").write_bytes(content)
+    with pytest.raises(ValueError) as caught:
+        load_results(tmp_path / "test.csv")
+    message = str(caught.value)
+    assert message == (f"The coverage curves '{tmp_path / 'test.npz'}' are empty or damaged (not "
+                       f"an .npz file of curve_m2 written by the kit): run the test that wrote "
+                       f"them again.")
+    assert "pickle" not in message
+
+
+def test_curves_without_their_array_are_one_sentence_and_good_ones_load(tmp_path):
+    from explore_kit.evaluate.protocol import load_results
+
+    (tmp_path / "test.csv").write_text("episode,steps\n0,10\n")
+    np.savez(tmp_path / "test.npz", other=np.zeros(3))
+    with pytest.raises(ValueError, match="are empty or damaged"):
+        load_results(tmp_path / "test.csv")
+    np.savez(tmp_path / "test.npz", curve_m2=np.ones((1, 4)))
+    rows, curves = load_results(tmp_path / "test.csv")
+    assert len(rows) == 1 and curves.shape == (1, 4)

@@ -65,7 +65,20 @@ def save_results(path: Path, results: list[EpisodeResult]) -> None:
 
 
 def load_results(path: Path) -> tuple[list[dict], np.ndarray]:
-    """The rows and curves (episodes, steps + 1) written by `save_results`."""
+    """The rows and curves (episodes, steps + 1) written by `save_results`.
+
+    A curves file that is empty, cut, not an .npz or without its curves is a ValueError in one
+    sentence naming it (never loaded with pickles)."""
+    import zipfile  # here: the one function that reads an .npz back
+
     path = Path(path)
-    with np.load(path.with_suffix(".npz")) as data:
-        return read_log(path), data["curve_m2"]
+    rows, curves = read_log(path), path.with_suffix(".npz")
+    try:
+        with np.load(curves, allow_pickle=False) as data:
+            return rows, data["curve_m2"]
+    except FileNotFoundError:
+        raise
+    except (ValueError, OSError, EOFError, KeyError, AttributeError, zipfile.BadZipFile):
+        raise ValueError(f"The coverage curves '{curves}' are empty or damaged (not an .npz "
+                         f"file of curve_m2 written by the kit): run the test that wrote them "
+                         f"again.") from None

@@ -14,6 +14,7 @@ from dataclasses import replace
 import numpy as np
 
 from explore_kit import __version__
+from explore_kit import cli_arguments as arguments
 from explore_kit.config import paper
 from explore_kit.config import SIMS, default_sim
 from explore_kit.config import quick as quick_preset
@@ -49,7 +50,7 @@ def _config(quick: bool, episodes: int | None = None):
     return config if episodes is None else replace(config, episodes=episodes)
 
 
-def _with_sim(config, sim: str | None):
+def with_sim(config, sim: str | None):
     """`config` in the world `sim` (--sim); None: pybullet where it imports, else the twin,
     said once (config.default_sim). The config's sim is the world that runs."""
     sim = default_sim() if sim is None else sim
@@ -112,7 +113,7 @@ def _cmd_train(args) -> int:
     from explore_kit.learn.runtime import set_torch_for_small_nets
 
     set_torch_for_small_nets()
-    config = _with_sim(_config(args.quick, args.episodes), args.sim)
+    config = with_sim(_config(args.quick, args.episodes), args.sim)
     if args.scale is not None:
         config = replace(config, curiosity=replace(config.curiosity, scale=args.scale))
     first = _check_recording_path(args.rrd)
@@ -159,7 +160,7 @@ def _cmd_evaluate(args) -> int:
     from explore_kit.learn.train import evaluate
 
     set_torch_for_small_nets()
-    config = _with_sim(_config(args.quick), args.sim)
+    config = with_sim(_config(args.quick), args.sim)
     rrd = _check_recording_path(args.rrd)
     lock, recorder = _lock_recording(rrd, args.argv), None
     try:
@@ -185,8 +186,8 @@ def _cmd_evaluate(args) -> int:
 def _cmd_reproduce(args) -> int:
     from explore_kit.experiments.reproduce import reproduce, summary_table
 
-    config = _with_sim(_config(args.quick, args.episodes), args.train_sim)
-    test_sim = _with_sim(config, args.test_sim).env.sim
+    config = with_sim(_config(args.quick, args.episodes), args.train_sim)
+    test_sim = with_sim(config, args.test_sim).env.sim
     rrd = _check_recording_path(args.rrd) if args.rrd else None
 
     def side_by_side_recorder(path):
@@ -215,7 +216,7 @@ def _cmd_compare(args) -> int:
     from explore_kit.evaluate.compare import markdown
     from explore_kit.experiments.comparison import compare
 
-    config = _with_sim(_config(args.quick), args.sim).env
+    config = with_sim(_config(args.quick), args.sim).env
     result = compare(args.policies, args.maps, episodes=args.episodes, out_dir=args.out,
                      config=config, jobs=args.jobs)
     print(markdown(result))
@@ -253,64 +254,6 @@ def _cmd_study(args) -> int:
     return 0
 
 
-MAX_SEED = 2**32 - 1
-"""Largest seed every command takes: 2**32 - 1, numpy's legacy RandomState range (torch's
-manual_seed stops at 2**64 - 1, and runs add offsets such as seed + 10,000 to their seed)."""
-MAX_SEEDS = 1000
-"""Most seeds `reproduce --seeds` takes: each is one training run per reward (a range like
-0-4294967295 would otherwise build a list of four billion runs)."""
-
-
-def _seed(text: str) -> int:
-    """A seed: a whole number in [0, MAX_SEED]."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a seed (a whole number), got {text!r}") from None
-    if not 0 <= value <= MAX_SEED:
-        raise argparse.ArgumentTypeError(f"a seed must be between 0 and {MAX_SEED} (2**32 - 1), "
-                                         f"got {value}")
-    return value
-
-
-def _seeds(text: str) -> list[int]:
-    """'0,1,2' or '0-9' (both ends included) -> a list of distinct seeds in [0, MAX_SEED]."""
-    seeds = []
-    for part in (p.strip() for p in text.split(",") if p.strip()):
-        first, _, last = part.partition("-")
-        try:
-            first = int(first)
-            last = int(last) if last else first  # '5' and, as before, '5-' are seed 5
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"expected seeds like 0,1,2 or 0-9, got {text!r}") from None
-        for seed in (first, last):
-            if not 0 <= seed <= MAX_SEED:
-                raise argparse.ArgumentTypeError(
-                    f"a seed must be between 0 and {MAX_SEED} (2**32 - 1), got {seed} in {text!r}")
-        if last < first:
-            raise argparse.ArgumentTypeError(f"the seed range {part!r} runs backwards: write "
-                                             f"{last}-{first}")
-        if len(seeds) + last - first + 1 > MAX_SEEDS:
-            raise argparse.ArgumentTypeError(f"at most {MAX_SEEDS} seeds (each is one training run "
-                                             f"per reward), got more in {text!r}")
-        seeds += range(first, last + 1)
-    if not seeds:
-        raise argparse.ArgumentTypeError("give at least one seed")
-    seen = set()
-    for seed in seeds:
-        if seed in seen:
-            raise argparse.ArgumentTypeError(f"seed {seed} is given twice in {text!r}: each seed "
-                                             f"is one run, give it once")
-        seen.add(seed)
-    return seeds
-
-
-def _names(text: str) -> list[str]:
-    """'a,b,c' -> ['a', 'b', 'c']; 'none' -> []."""
-    return [] if text.strip() == "none" else [t.strip() for t in text.split(",") if t.strip()]
-
-
 def _cmd_baseline(args) -> int:
     """A random policy's episode steps and explored area: the numbers in the maps' descriptions."""
     from explore_kit.learn.train import random_policy_baseline
@@ -338,7 +281,8 @@ def _cmd_snapshot(args) -> int:
 
 def _cmd_generate_map(args) -> int:
     """One generated map (explore_kit.world.generate) written as the kit's YAML."""
-    from explore_kit.world.generate import generate, parse_size, write_map_yaml
+    from explore_kit.world.generate import generate, parse_size
+    from explore_kit.world.map_files import write_map_yaml
 
     occ = generate(args.seed, size_m=None if args.size is None else parse_size(args.size))
     print(f"wrote {write_map_yaml(occ, args.out, overwrite=args.overwrite)}: {occ.description}")
@@ -364,15 +308,15 @@ def build_parser() -> argparse.ArgumentParser:
                        help="extrinsic, curiosity (the paper's), coverage (Eq. 8 + the m² each "
                             "step gains) or curiosity+coverage (default extrinsic)")
     train.add_argument("--map", default="map1", help="built-in map name or YAML path")
-    train.add_argument("--episodes", type=_positive_int, help="default: the preset's (1000)")
-    train.add_argument("--seed", type=_seed, default=0, help="0 to 2**32 - 1 (default 0)")
+    train.add_argument("--episodes", type=arguments.positive_int, help="default: the preset's (1000)")
+    train.add_argument("--seed", type=arguments.seed, default=0, help="0 to 2**32 - 1 (default 0)")
     train.add_argument("--out", required=True, help="run folder: log.csv, best.pt, last.pt")
     train.add_argument("--quick", action="store_true", help="the quick preset (tests, labs)")
     train.add_argument("--scale", type=float, help="curiosity scale (default: CuriosityConfig's)")
     train.add_argument("--overwrite", action="store_true", help="replace a run in --out")
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
     train.add_argument("--rrd", metavar="PATH", help="write a Rerun recording here")
-    train.add_argument("--record-every", type=_non_negative_int, default=50, metavar="N",
+    train.add_argument("--record-every", type=arguments.non_negative_int, default=50, metavar="N",
                        help="per-step data every N episodes in the recording, 0: never (curves "
                             "always; default 50)")
     train.add_argument("--sim", choices=SIMS, help="the world it trains in: pybullet (the kit's "
@@ -382,8 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = sub.add_parser("evaluate", help="run a saved policy greedily on a map")
     evaluate.add_argument("--policy", required=True, help="best.pt or last.pt of a run")
     evaluate.add_argument("--map", default="map2")
-    evaluate.add_argument("--episodes", type=_positive_int, default=10)
-    evaluate.add_argument("--seed", type=_seed, default=0,
+    evaluate.add_argument("--episodes", type=arguments.positive_int, default=10)
+    evaluate.add_argument("--seed", type=arguments.seed, default=0,
                           help="the policy's own randomness, 0 to 2**32 - 1 (default 0)")
     evaluate.add_argument("--out", help="folder for test.csv")
     evaluate.add_argument("--quick", action="store_true", help="the quick preset's episode length")
@@ -394,18 +338,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("reproduce", help="the paper: both rewards on Map-1, tests on Map-2")
     rep.add_argument("--quick", action="store_true", help="the quick preset (minutes)")
-    rep.add_argument("--seeds", type=_seeds, default=list(range(10)),
+    rep.add_argument("--seeds", type=arguments.seeds, default=list(range(10)),
                      help="training seeds of each reward, e.g. 0,1,2 or 0-9 (default 0-9)")
-    rep.add_argument("--episodes", type=_positive_int, help="default: the preset's")
+    rep.add_argument("--episodes", type=arguments.positive_int, help="default: the preset's")
     rep.add_argument("--out", default="runs/reproduce")
-    rep.add_argument("--jobs", type=_positive_int, help="parallel processes (default: one per core)")
+    rep.add_argument("--jobs", type=arguments.positive_int, help="parallel processes (default: one per core)")
     rep.add_argument("--overwrite", action="store_true")
     rep.add_argument("--resume", action="store_true")
     rep.add_argument("--rrd", metavar="PATH", help="where to write the Map-2 test recording")
     rep.add_argument("--no-rrd", action="store_true", help="write no recording")
-    rep.add_argument("--maps", type=_names, default=list(TEST_MAPS),
+    rep.add_argument("--maps", type=arguments.names, default=list(TEST_MAPS),
                      help=f"test maps (default: {','.join(TEST_MAPS)})")
-    rep.add_argument("--baselines", type=_names, default=list(BASELINE_NAMES),
+    rep.add_argument("--baselines", type=arguments.names, default=list(BASELINE_NAMES),
                      help=f"baselines tested beside the learned policies, or 'none' "
                           f"(default: {','.join(BASELINE_NAMES)})")
     rep.add_argument("--executor", "--backend", dest="executor", choices=EXECUTORS, default="local",
@@ -421,14 +365,14 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=_cmd_reproduce)
 
     cmp_ = sub.add_parser("compare", help="policies from the same fixed starts, with intervals")
-    cmp_.add_argument("--policies", type=_names, required=True,
+    cmp_.add_argument("--policies", type=arguments.names, required=True,
                       help="baselines (random,spin,reflex,wall,frontier), .pt files or folders of "
                            "runs, comma-separated")
-    cmp_.add_argument("--maps", type=_names, default=["map2"], help="e.g. map2,real/tb3_sandbox,PATH.yaml")
-    cmp_.add_argument("--episodes", type=_positive_int, default=50,
+    cmp_.add_argument("--maps", type=arguments.names, default=["map2"], help="e.g. map2,real/tb3_sandbox,PATH.yaml")
+    cmp_.add_argument("--episodes", type=arguments.positive_int, default=50,
                       help="the first N starts of each map's start set (default 50)")
     cmp_.add_argument("--out", help="folder for compare.md, .csv, .json and the figures")
-    cmp_.add_argument("--jobs", type=_positive_int, help="parallel processes (default: one per core)")
+    cmp_.add_argument("--jobs", type=arguments.positive_int, help="parallel processes (default: one per core)")
     cmp_.add_argument("--quick", action="store_true", help="the quick preset's episode length")
     cmp_.add_argument("--sim", choices=SIMS, help="the world the policies run in: pybullet (the "
                       "default where it imports) or twin")
@@ -437,19 +381,19 @@ def build_parser() -> argparse.ArgumentParser:
     stu = sub.add_parser("study", help="six curiosity/coverage arms x N seeds, with intervals")
     stu.add_argument("--quick", action="store_true",
                      help="every arm for 4 short episodes, 2 seeds (a smoke test, minutes)")
-    stu.add_argument("--seeds", type=_seeds, help="seeds of each arm (default 0-9; --quick 0,1)")
+    stu.add_argument("--seeds", type=arguments.seeds, help="seeds of each arm (default 0-9; --quick 0,1)")
     stu.add_argument("--preset", choices=("study", "paper"), default="study",
                      help="study (default): 200 episodes, epsilon decayed over 100; "
                           "paper: the paper's 1,000 episodes, decayed over 300")
-    stu.add_argument("--episodes", type=_positive_int, help="default: the preset's")
-    stu.add_argument("--arms", type=_names, default=list(STUDY_ARMS),
+    stu.add_argument("--episodes", type=arguments.positive_int, help="default: the preset's")
+    stu.add_argument("--arms", type=arguments.names, default=list(STUDY_ARMS),
                      help=f"arms (default: {','.join(STUDY_ARMS)}; extrinsic is required)")
     stu.add_argument("--out", default="runs/study")
-    stu.add_argument("--jobs", type=_positive_int, help="parallel processes (default: one per core)")
+    stu.add_argument("--jobs", type=arguments.positive_int, help="parallel processes (default: one per core)")
     stu.add_argument("--overwrite", action="store_true", help="train every run anew")
-    stu.add_argument("--maps", type=_names, default=list(TEST_MAPS),
+    stu.add_argument("--maps", type=arguments.names, default=list(TEST_MAPS),
                      help=f"test maps (default: {','.join(TEST_MAPS)})")
-    stu.add_argument("--baselines", type=_names, default=["reflex", "frontier"],
+    stu.add_argument("--baselines", type=arguments.names, default=["reflex", "frontier"],
                      help="baselines the arms are compared with (default: reflex,frontier)")
     stu.add_argument("--executor", "--backend", dest="executor", choices=EXECUTORS, default="local",
                      help="where the runs execute: a local process pool (default) or Ray; "
@@ -459,57 +403,33 @@ def build_parser() -> argparse.ArgumentParser:
 
     base = sub.add_parser("baseline", help="a random policy's episode steps and explored area")
     base.add_argument("--map", default="map1")
-    base.add_argument("--episodes", type=_positive_int, default=100)
-    base.add_argument("--seed", type=_seed, default=0, help="0 to 2**32 - 1 (default 0)")
+    base.add_argument("--episodes", type=arguments.positive_int, default=100)
+    base.add_argument("--seed", type=arguments.seed, default=0, help="0 to 2**32 - 1 (default 0)")
     base.add_argument("--random-start", action="store_true", help="random free start poses")
     base.set_defaults(func=_cmd_baseline)
 
     snap = sub.add_parser("snapshot", help="one episode of a .rrd recording as a PNG or GIF")
     snap.add_argument("rrd", help="a recording, e.g. results/test_map2.rrd")
     snap.add_argument("--out", required=True, help="the picture: NAME.png, or NAME.gif (frames over steps)")
-    snap.add_argument("--episode", type=_non_negative_int, help="default: the first logged episode")
-    snap.add_argument("--roots", type=_names, help="roots to draw, e.g. curiosity,extrinsic (default: all)")
-    snap.add_argument("--frames", type=_positive_int, default=40, help="GIF frames (default 40)")
+    snap.add_argument("--episode", type=arguments.non_negative_int, help="default: the first logged episode")
+    snap.add_argument("--roots", type=arguments.names, help="roots to draw, e.g. curiosity,extrinsic (default: all)")
+    snap.add_argument("--frames", type=arguments.positive_int, default=40, help="GIF frames (default 40)")
     snap.set_defaults(func=_cmd_snapshot)
 
     demo = sub.add_parser("demo", help="random driving on a map, printing the explored area")
     demo.add_argument("--map", default="map1", help="built-in map name or YAML path")
-    demo.add_argument("--episodes", type=_positive_int, default=3)
-    demo.add_argument("--seed", type=_seed, default=0, help="0 to 2**32 - 1 (default 0)")
+    demo.add_argument("--episodes", type=arguments.positive_int, default=3)
+    demo.add_argument("--seed", type=arguments.seed, default=0, help="0 to 2**32 - 1 (default 0)")
     demo.set_defaults(func=_cmd_demo)
 
     gen = sub.add_parser("generate-map", help="a seeded training map (rooms, corridors, doors, clutter) as YAML")
-    gen.add_argument("--seed", type=_seed, required=True, help="train 0-999999, validation 1000000-1999999, "
+    gen.add_argument("--seed", type=arguments.seed, required=True, help="train 0-999999, validation 1000000-1999999, "
                      "test from 2000000 (explore_kit.world.generate)")
     gen.add_argument("--out", required=True, help="the map file, NAME.yaml (load_map reads it)")
     gen.add_argument("--size", metavar="WxH", help="width x height [m], e.g. 12x10 (default: drawn from the seed)")
     gen.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
     gen.set_defaults(func=_cmd_generate_map)
     return parser
-
-
-MAX_COUNT = 10**9
-"""Largest count any option takes (episodes, jobs, frames, ...): far beyond any run, and below
-the 2**63 where numpy, range() and tqdm fail with an OverflowError."""
-
-
-def _int_at_least(minimum: int, meaning: str):
-    """An argparse type: a whole number in [minimum, MAX_COUNT], else "must be <meaning>, got N"."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be {meaning}, got {value}")
-        if value > MAX_COUNT:
-            raise argparse.ArgumentTypeError(f"must be at most {MAX_COUNT:,}, got {value}")
-        return value
-    return parse
-
-
-_positive_int = _int_at_least(1, "at least 1")
-_non_negative_int = _int_at_least(0, "0 (never) or more")
 
 
 def _os_error_message(err: OSError, args) -> str:

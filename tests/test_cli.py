@@ -6,7 +6,8 @@ import pathlib
 
 import pytest
 
-from explore_kit.cli import _seeds, build_parser, main
+from explore_kit.cli import build_parser, main
+from explore_kit.cli_arguments import seeds as _seeds
 
 
 def run(args, capsys):

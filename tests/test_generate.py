@@ -14,6 +14,8 @@ import pytest
 from explore_kit import cli
 from explore_kit.config import EnvConfig
 from explore_kit.world import generate as gen
+from explore_kit.world import generate_checks as checks
+from explore_kit.world import map_files
 from explore_kit.world.maps import check_start, load_map
 from explore_kit.world.reachable import (lattice_index, reachable_cells, robot_radii_m,
                                          tight_spots, unreachable_regions)
@@ -30,7 +32,7 @@ def maps():
 def test_200_seeds_give_200_distinct_valid_maps(maps):
     digests = {hashlib.sha256(repr(m.shape).encode() + m.occupied.tobytes()).hexdigest() for m in maps}
     assert len(digests) == N_SEEDS
-    lo, hi = gen.FREE_FRACTION_RANGE
+    lo, hi = checks.FREE_FRACTION_RANGE
     for seed, m in enumerate(maps):
         assert m.name == f"gen-{seed}"
         assert f"seed {seed}," in m.description
@@ -46,7 +48,7 @@ def test_200_seeds_give_200_distinct_valid_maps(maps):
 
 def test_a_few_maps_pass_the_check_again_and_fail_when_a_door_narrows():
     occ, doors = gen.generate_with_doors(11)
-    gen.check_generated(occ, doors)
+    checks.check_generated(occ, doors)
     door = doors[0]
     occupied = occ.occupied.copy()
     if door.in_vertical_wall:  # leave 0.5 m of the door: the robot fits, but cannot turn there
@@ -55,14 +57,14 @@ def test_a_few_maps_pass_the_check_again_and_fail_when_a_door_narrows():
         occupied[door.row0:door.row1, door.col0 + 2:door.col1] = True
     narrowed = type(occ)(occupied, occ.resolution_m, occ.origin_m, occ.start, occ.name)
     with pytest.raises(ValueError, match="gen-11"):
-        gen.check_generated(narrowed, doors)
+        checks.check_generated(narrowed, doors)
 
 
 def test_same_seed_same_map_on_every_machine():
     a, b = gen.generate(3), gen.generate(3)
     assert a.occupied.tobytes() == b.occupied.tobytes()
-    assert gen.same_map(a, b)
-    assert not gen.same_map(a, gen.generate(4))
+    assert map_files.same_map(a, b)
+    assert not map_files.same_map(a, gen.generate(4))
     # Pinned: PCG64 draws the same stream everywhere; a change here needs GENERATOR_VERSION + 1.
     assert map_fingerprint(gen.generate(0)) == "3f5b577671b8eb86"
     assert gen.generate(0).start == (10.875, 6.875, -math.pi / 2)
@@ -72,9 +74,9 @@ def test_same_seed_same_map_on_every_machine():
 def test_yaml_round_trip(tmp_path):
     for seed in (0, 5, 1_000_000):
         occ = gen.generate(seed)
-        path = gen.write_map_yaml(occ, tmp_path / f"gen-{seed}.yaml")
+        path = map_files.write_map_yaml(occ, tmp_path / f"gen-{seed}.yaml")
         back = load_map(path)
-        assert gen.same_map(back, occ), seed
+        assert map_files.same_map(back, occ), seed
         assert back.occupied.tobytes() == occ.occupied.tobytes()
 
 
@@ -85,7 +87,7 @@ def test_the_robot_passes_every_door_by_the_kits_own_reach(maps):
     radii = robot_radii_m()
     for seed in (0, 1, 2):
         occ, doors = gen.generate_with_doors(seed)
-        assert gen.same_map(occ, maps[seed])
+        assert map_files.same_map(occ, maps[seed])
         fine = reachable_cells(occ, [occ.start], radii["circumscribed_m"], fine=True)
         f = fine.shape[0] // occ.shape[0]
         for d in doors:
@@ -102,7 +104,7 @@ def test_the_robot_passes_every_door_by_the_kits_own_reach(maps):
 def test_the_fast_flood_fill_equals_reachable_cells(maps):
     radius = robot_radii_m()["circumscribed_m"]
     for occ in maps[:6]:
-        fast, f = gen.reach_with_turn_room(occ, radius)
+        fast, f = checks.reach_with_turn_room(occ, radius)
         kit = reachable_cells(occ, [occ.start], radius, lattice_m=occ.resolution_m / f, fine=True)
         assert np.array_equal(fast, kit)
 
@@ -152,14 +154,14 @@ def test_a_seed_that_cannot_give_a_valid_map_says_so_in_one_sentence():
 def test_cli_writes_a_map_and_refuses_to_overwrite(tmp_path, capsys):
     out = tmp_path / "m.yaml"
     assert cli.main(["generate-map", "--seed", "7", "--out", str(out)]) == 0
-    assert gen.same_map(load_map(out), gen.generate(7))
+    assert map_files.same_map(load_map(out), gen.generate(7))
     before = out.read_bytes()
     assert cli.main(["generate-map", "--seed", "8", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "already exists" in err and "--overwrite" in err and err.count("\n") == 1
     assert out.read_bytes() == before
     assert cli.main(["generate-map", "--seed", "8", "--out", str(out), "--overwrite"]) == 0
-    assert gen.same_map(load_map(out), gen.generate(8))
+    assert map_files.same_map(load_map(out), gen.generate(8))
 
 
 def test_cli_refusals(tmp_path, capsys):

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from explore_kit import config as config_module
-from explore_kit.cli import _with_sim, main
+from explore_kit.cli import main, with_sim as _with_sim
 from explore_kit.config import EnvConfig, from_dict, from_environment, paper, quick
 from explore_kit.learn.episode import make_env
 from explore_kit.learn.train import evaluate, train

@@ -4,9 +4,9 @@
 0.5 m thick, an outer wall, rooms made by splitting the rectangle again and again (a BSP), now
 and then a corridor strip across a part of it with doors along both sides (long corridors,
 dead-end rooms, loops where a wall gets a second door), small clutter blocks (pillars,
-tables, desks) and a start pose. `write_map_yaml` writes it in the kit's ASCII-grid YAML, and
-`load_map` of that file gives the same map back (`same_map`). `explore-kit generate-map --seed N
---out FILE.yaml` does both from the command line.
+tables, desks) and a start pose. `map_files.write_map_yaml` writes it in the kit's ASCII-grid
+YAML, and `load_map` of that file gives the same map back (`map_files.same_map`).
+`explore-kit generate-map --seed N --out FILE.yaml` does both from the command line.
 
 Randomness. One `numpy.random.default_rng(seed)` (PCG64, the same stream on every machine)
 draws everything; nothing else is random. Same seed, same grid bytes, start and text.
@@ -16,7 +16,7 @@ the axle centre is `Footprint.from_urdf().turn_room_m`, 0.585 m for the kit's 0.
 body. Doors, and every gap clutter leaves, are at least that, rounded up to whole cells:
 3 cells = 0.75 m at 0.25 m (doors are 3 to 5 cells, 0.75 to 1.25 m; corridors 1.0 to 1.5 m).
 
-What every map is checked for (`check_generated`; a draw that fails is redrawn from the same
+What every map is checked for (`generate_checks.check_generated`; a draw that fails is redrawn from the same
 generator, at most MAX_ATTEMPTS times, and then `generate` raises ValueError naming the seed):
 - the start keeps EnvConfig.start_clearance_m (0.45 m) and the body touches no wall
   (`maps.check_start`, as ExploreEnv checks the kit's maps);
@@ -39,20 +39,14 @@ held out); `seed_split(seed)` names the range. None of them overlaps the start s
 
 from __future__ import annotations
 
-import functools
 import math
-import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 from explore_kit.config import EnvConfig
-from explore_kit.world.maps import FREE_CHAR, WALL_CHAR, OccupancyMap, check_grid, check_start
-from explore_kit.world.mapping import Footprint
-from explore_kit.world.reachable import (clearance_lattice, coarsen, lattice_index,
-                                         robot_radii_m, tight_spots)
+from explore_kit.world.generate_checks import check_generated, footprint
+from explore_kit.world.maps import OccupancyMap
 from explore_kit.world.starts import AHEAD_CLEAR_M, free_distance_m
 
 GENERATOR_VERSION = 1
@@ -81,8 +75,6 @@ CORRIDOR_WIDTH_RANGE_M = (1.0, 1.5)
 """Width of a corridor strip [m]."""
 CLUTTER_SIZES_M = ((0.25, 0.25), (0.5, 0.5), (0.5, 0.75), (0.5, 1.0), (0.25, 0.75))
 """Clutter blocks (rows x cols before a random quarter turn) [m]: pillars, tables, desks."""
-FREE_FRACTION_RANGE = (0.45, 0.85)
-"""A valid map's free area is this fraction of its whole area (map1: 0.61, map2: 0.60)."""
 MAX_ATTEMPTS = 8
 """Draws `generate` tries for one seed before it gives up with a ValueError."""
 REACH_LATTICE_M = RESOLUTION_M / 2
@@ -135,12 +127,7 @@ def check_seed(seed) -> int:
 def door_min_m(config: EnvConfig | None = None) -> float:
     """The narrowest door [m]: the room the robot's pivot needs (Footprint.turn_room_m, 0.585 m)."""
     config = config if config is not None else EnvConfig()
-    return _footprint(config.robot_urdf).turn_room_m
-
-
-@functools.lru_cache(maxsize=None)
-def _footprint(urdf: str) -> Footprint:
-    return Footprint.from_urdf(urdf)
+    return footprint(config.robot_urdf).turn_room_m
 
 
 @dataclass(frozen=True)
@@ -329,105 +316,6 @@ def _start(rng, occ_map: OccupancyMap, config: EnvConfig):
 # --- checks -----------------------------------------------------------------------------------
 
 
-def reach_with_turn_room(occ_map: OccupancyMap, radius_m: float,
-                         lattice_m: float | None = None) -> tuple[np.ndarray, int]:
-    """(bool lattice (rows*f, cols*f), f): where the centre of a disc of `radius_m` [m] can go
-    from the map's start, 4-connected, on a lattice of `lattice_m` [m] (default half a cell).
-
-    The same cells as `reachable.reachable_cells(occ_map, [start], radius_m, lattice_m,
-    fine=True)` (the same clearance lattice and threshold, tests/test_generate.py checks it),
-    found by filling whole runs of sub-cells along rows and columns in turn instead of the
-    widest-path search: many times faster, for one radius only.
-    """
-    lattice_m = occ_map.resolution_m / 2 if lattice_m is None else lattice_m
-    clearance = clearance_lattice(occ_map, lattice_m)
-    f = clearance.shape[0] // occ_map.shape[0]
-    step = occ_map.resolution_m / f
-    passable = clearance >= max(radius_m - 0.5 * step, 1e-6)
-    row, col = lattice_index(occ_map, [occ_map.start], f)
-    reach = np.zeros_like(passable)
-    reach[row, col] = passable[row, col]
-    # Fill whole runs of passable sub-cells at once, along rows then along columns, until
-    # nothing changes: as many rounds as the paths have turns, not steps.
-    row_runs, col_runs = _run_ids(passable), _run_ids(passable.T).T
-    count = int(reach.sum())
-    while True:
-        for runs in (row_runs, col_runs):
-            hit = np.zeros(int(runs.max()) + 1, dtype=bool)
-            hit[runs[reach]] = True
-            hit[0] = False
-            reach = hit[runs]
-        new = int(reach.sum())
-        if new == count:
-            break
-        count = new
-    return reach, f
-
-
-def _run_ids(mask: np.ndarray) -> np.ndarray:
-    """int (rows, cols): a number per run of True cells along each row (1, 2, ...), 0 off them."""
-    rows, cols = mask.shape
-    before = np.concatenate([np.zeros((rows, 1), dtype=bool), mask[:, :-1]], axis=1)
-    ids = np.cumsum((mask & ~before).ravel()).reshape(rows, cols)
-    return np.where(mask, ids, 0)
-
-
-def _grow_disc(mask: np.ndarray, radius_cells: float) -> np.ndarray:
-    """Binary dilation of `mask` by a disc of `radius_cells` (centre to centre)."""
-    k = int(math.floor(radius_cells))
-    padded = np.pad(mask, k)
-    out = np.zeros_like(mask)
-    rows, cols = mask.shape
-    for di in range(-k, k + 1):
-        for dj in range(-k, k + 1):
-            if di * di + dj * dj <= radius_cells * radius_cells:
-                out |= padded[k + di:k + di + rows, k + dj:k + dj + cols]
-    return out
-
-
-def check_generated(occ_map: OccupancyMap, doors=(), config: EnvConfig | None = None) -> None:
-    """ValueError in one sentence unless the map is valid (the module docstring lists the
-    checks); `doors` (Door list) are checked to be passable with room to turn."""
-    config = config if config is not None else EnvConfig()
-    where = f"Map '{occ_map.name}'"
-    check_grid(occ_map, where)
-    if occ_map.start is None:
-        raise ValueError(f"{where} has no start pose.")
-    radii = robot_radii_m(config)
-    body = _footprint(config.robot_urdf)
-    check_start(occ_map, body.front_m + body.back_m, 2 * body.half_width_m,
-                config.start_clearance_m, where)
-    frac = float((~occ_map.occupied).mean())
-    lo, hi = FREE_FRACTION_RANGE
-    if not lo <= frac <= hi:
-        raise ValueError(f"{where}: {100 * frac:.1f} % of it is free, outside the "
-                         f"{100 * lo:g} to {100 * hi:g} % a generated map keeps.")
-    turn = radii["circumscribed_m"]
-    centres, f = reach_with_turn_room(occ_map, turn)
-    step = occ_map.resolution_m / f
-    for d in doors:
-        mid = np.array([[occ_map.origin_m[0] + (d.col0 + d.col1) / 2 * occ_map.resolution_m,
-                         occ_map.origin_m[1] + (occ_map.shape[0] - (d.row0 + d.row1) / 2)
-                         * occ_map.resolution_m]])
-        row, col = lattice_index(occ_map, mid - 1e-9, f)  # the lattice point just below-left
-        if not centres[row[0], col[0]]:
-            raise ValueError(f"{where}: the robot cannot turn in or reach the door at "
-                             f"({mid[0, 0]:.3f}, {mid[0, 1]:.3f}) m from the start.")
-    covered = coarsen(_grow_disc(centres, turn / step), f)
-    unreached = ~occ_map.occupied & ~covered
-    if unreached.any():
-        rows, cols = np.nonzero(unreached)
-        x, y = occ_map.cell_to_world(rows[0], cols[0])
-        raise ValueError(f"{where}: {unreached.sum() * occ_map.resolution_m**2:.2f} m² of free "
-                         f"space (first at ({float(x):.3f}, {float(y):.3f}) m) is out of reach "
-                         f"of the robot's body with room to turn from the start.")
-    tight = tight_spots(occ_map, turn, 2 * radii["half_width_m"])
-    if tight:
-        raise ValueError(f"{where}: a passage at {tight[0]['centre_m']} m is "
-                         f"{tight[0]['width_m']:g} m wide, narrower than the "
-                         f"{2 * turn:.2f} m the robot needs to turn.")
-
-
 # --- the generator ----------------------------------------------------------------------------
 
 
@@ -504,53 +392,6 @@ def _count(n: int, noun: str) -> str:
     return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
-# --- files ------------------------------------------------------------------------------------
-
-
-def map_yaml(occ_map: OccupancyMap) -> str:
-    """The map as the kit's ASCII-grid YAML text (`load_map` reads it back unchanged)."""
-    head = yaml.safe_dump({"name": occ_map.name, "description": occ_map.description},
-                          sort_keys=False, allow_unicode=True, width=92)
-    lines = [head.rstrip("\n"),
-             f"resolution: {float(occ_map.resolution_m)!r}          # metres per character",
-             f"origin: [{float(occ_map.origin_m[0])!r}, {float(occ_map.origin_m[1])!r}]"]
-    if occ_map.start is not None:
-        lines.append("start: [" + ", ".join(repr(float(v)) for v in occ_map.start)
-                     + "]   # x [m], y [m], heading [rad]")
-    lines.append("grid: |")
-    chars = np.where(occ_map.occupied, WALL_CHAR, FREE_CHAR)
-    lines += ["  " + "".join(row) for row in chars]
-    return "\n".join(lines) + "\n"
-
-
-def write_map_yaml(occ_map: OccupancyMap, path, overwrite: bool = False) -> Path:
-    """Write the map as the kit's YAML at `path`; FileExistsError (one sentence) if the file
-    exists and not `overwrite`. Written to a temporary file and renamed, so never half."""
-    path = Path(path)
-    if path.suffix not in (".yaml", ".yml"):
-        raise ValueError(f"A map file's name must end in .yaml (load_map reads it by that), "
-                         f"got '{path}'.")
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"Map file '{path}' already exists; pass --overwrite "
-                              f"(overwrite=True) to replace it.")
-    if path.exists() and path.is_dir():
-        raise IsADirectoryError(f"'{path}' is a folder, not a map file.")
-    text = map_yaml(occ_map)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        if overwrite:
-            os.replace(tmp, path)
-        else:
-            os.link(tmp, path)  # fails if the file appeared meanwhile
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
-
-
 def parse_size(text: str) -> tuple[float, float]:
     """'12x10' -> (12.0, 10.0): a map's width and height [m], or a ValueError in one sentence."""
     width, sep, height = str(text).lower().partition("x")
@@ -561,12 +402,3 @@ def parse_size(text: str) -> tuple[float, float]:
     if not sep or size is None or not all(math.isfinite(v) and v > 0 for v in size):
         raise ValueError(f"A map size is WIDTHxHEIGHT in metres, such as 12x10, got {text!r}.")
     return size
-
-
-def same_map(a: OccupancyMap, b: OccupancyMap) -> bool:
-    """True if the two maps have the same grid, resolution, origin, start, name and text."""
-    return (a.occupied.shape == b.occupied.shape and bool(np.array_equal(a.occupied, b.occupied))
-            and a.resolution_m == b.resolution_m and tuple(a.origin_m) == tuple(b.origin_m)
-            and (None if a.start is None else tuple(a.start))
-            == (None if b.start is None else tuple(b.start))
-            and a.name == b.name and a.description == b.description)

@@ -6,14 +6,13 @@ no passage narrower than a turn, and a free fraction within FREE_FRACTION_RANGE.
 from __future__ import annotations
 
 import functools
-import math
 
 import numpy as np
 
 from explore_kit.config import EnvConfig
 from explore_kit.world.maps import OccupancyMap, check_grid, check_start
 from explore_kit.world.mapping import Footprint
-from explore_kit.world.reachable import (clearance_lattice, coarsen, lattice_index,
+from explore_kit.world.reachable import (clearance_lattice, coarsen, disc_dilate, lattice_index,
                                          robot_radii_m, tight_spots)
 
 FREE_FRACTION_RANGE = (0.45, 0.85)
@@ -68,19 +67,6 @@ def _run_ids(mask: np.ndarray) -> np.ndarray:
     return np.where(mask, ids, 0)
 
 
-def _grow_disc(mask: np.ndarray, radius_cells: float) -> np.ndarray:
-    """Binary dilation of `mask` by a disc of `radius_cells` (centre to centre)."""
-    k = int(math.floor(radius_cells))
-    padded = np.pad(mask, k)
-    out = np.zeros_like(mask)
-    rows, cols = mask.shape
-    for di in range(-k, k + 1):
-        for dj in range(-k, k + 1):
-            if di * di + dj * dj <= radius_cells * radius_cells:
-                out |= padded[k + di:k + di + rows, k + dj:k + dj + cols]
-    return out
-
-
 def check_generated(occ_map: OccupancyMap, doors=(), config: EnvConfig | None = None) -> None:
     """ValueError in one sentence unless the map is valid (the module docstring lists the
     checks); `doors` (Door list) are checked to be passable with room to turn."""
@@ -109,7 +95,7 @@ def check_generated(occ_map: OccupancyMap, doors=(), config: EnvConfig | None = 
         if not centres[row[0], col[0]]:
             raise ValueError(f"{where}: the robot cannot turn in or reach the door at "
                              f"({mid[0, 0]:.3f}, {mid[0, 1]:.3f}) m from the start.")
-    covered = coarsen(_grow_disc(centres, turn / step), f)
+    covered = coarsen(disc_dilate(centres, turn / step), f)
     unreached = ~occ_map.occupied & ~covered
     if unreached.any():
         rows, cols = np.nonzero(unreached)

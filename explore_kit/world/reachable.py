@@ -272,7 +272,7 @@ def visible_by_start(occ_map: OccupancyMap, starts, reachable_fine: np.ndarray,
 # --- what the robot cannot enter --------------------------------------------------------------
 
 
-def _disc_dilate(mask: np.ndarray, radius_cells: float) -> np.ndarray:
+def disc_dilate(mask: np.ndarray, radius_cells: float) -> np.ndarray:
     """Binary dilation of `mask` by a disc of `radius_cells` (centre to centre)."""
     k = int(math.floor(radius_cells))
     padded = np.pad(mask, k)
@@ -319,7 +319,7 @@ def unreachable_regions(occ_map: OccupancyMap, starts, robot_radius_m: float,
     values, f = reach_lattice(occ_map, starts, lattice_m)
     step = occ_map.resolution_m / f
     centre = values >= max(robot_radius_m - 0.5 * step, 1e-6)
-    covered = coarsen(_disc_dilate(centre, robot_radius_m / step), f)
+    covered = coarsen(disc_dilate(centre, robot_radius_m / step), f)
     free = ~occ_map.occupied
     cut_off = free & ~covered
     area = float(cut_off.sum()) * occ_map.resolution_m**2

@@ -229,12 +229,8 @@ def _split(rng, layout: _Layout, rect, depth: int, k: _Cells) -> None:
             _add_wall(rng, layout, rect, p, vertical, k, n_doors)
             _add_wall(rng, layout, rect, q, vertical, k, 1 + int(rng.random() < 0.4))
             layout.corridors += 1
-            if vertical:
-                first, second = (r0, r1, c0, p), (r0, r1, q + k.wall, c1)
-            else:
-                first, second = (r0, p, c0, c1), (q + k.wall, r1, c0, c1)
-            _split(rng, layout, first, depth + 1, k)
-            _split(rng, layout, second, depth + 1, k)
+            for half in _halves(rect, vertical, p, q + k.wall):
+                _split(rng, layout, half, depth + 1, k)
             return
     p = _wall_positions(rng, span_lo + k.room, span_hi - k.room - k.wall, vertical, layout,
                         rect, k)
@@ -243,12 +239,17 @@ def _split(rng, layout: _Layout, rect, depth: int, k: _Cells) -> None:
         return
     side = (r1 - r0) if vertical else (c1 - c0)
     _add_wall(rng, layout, rect, p, vertical, k, 1 + int(side >= 3 * k.room and rng.random() < 0.25))
+    for half in _halves(rect, vertical, p, p + k.wall):
+        _split(rng, layout, half, depth + 1, k)
+
+
+def _halves(rect, vertical: bool, end: int, start: int) -> tuple[tuple, tuple]:
+    """The two parts of `rect` = (r0, r1, c0, c1) [cells] either side of a wall (or a corridor
+    and its walls) across it: the first ends at `end`, the second begins at `start`."""
+    r0, r1, c0, c1 = rect
     if vertical:
-        first, second = (r0, r1, c0, p), (r0, r1, p + k.wall, c1)
-    else:
-        first, second = (r0, p, c0, c1), (p + k.wall, r1, c0, c1)
-    _split(rng, layout, first, depth + 1, k)
-    _split(rng, layout, second, depth + 1, k)
+        return (r0, r1, c0, end), (r0, r1, start, c1)
+    return (r0, end, c0, c1), (start, r1, c0, c1)
 
 
 def _add_clutter(rng, layout: _Layout, resolution_m: float, k: _Cells) -> None:

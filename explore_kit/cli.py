@@ -279,6 +279,17 @@ def _cmd_snapshot(args) -> int:
     return 0
 
 
+def _cmd_sim_to_sim(args) -> int:
+    from explore_kit.experiments.sim_to_sim import markdown, sim_to_sim, write_sim_to_sim
+
+    result = sim_to_sim(args.twin, args.pybullet, args.seeds, args.maps)
+    print(markdown(result))
+    if args.out:
+        write_sim_to_sim(args.out, result)
+        print(f"sim_to_sim.md and sim_to_sim.json in {args.out}")
+    return 0
+
+
 def _cmd_generate_map(args) -> int:
     """One generated map (explore_kit.world.generate) written as the kit's YAML."""
     from explore_kit.world.generate import generate, parse_size
@@ -421,6 +432,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--episodes", type=arguments.positive_int, default=3)
     demo.add_argument("--seed", type=arguments.seed, default=0, help="0 to 2**32 - 1 (default 0)")
     demo.set_defaults(func=_cmd_demo)
+
+    s2s = sub.add_parser("sim-to-sim", help="two reproductions, trained in the twin and in pybullet, tested alike")
+    s2s.add_argument("--twin", required=True, help="the reproduction trained in the twin")
+    s2s.add_argument("--pybullet", required=True, help="the one trained in pybullet")
+    s2s.add_argument("--seeds", type=arguments.seeds, default=list(range(10)), help="default 0-9")
+    s2s.add_argument("--maps", type=arguments.names, default=list(TEST_MAPS))
+    s2s.add_argument("--out", help="folder for sim_to_sim.md and .json")
+    s2s.set_defaults(func=_cmd_sim_to_sim)
 
     gen = sub.add_parser("generate-map", help="a seeded training map (rooms, corridors, doors, clutter) as YAML")
     gen.add_argument("--seed", type=arguments.seed, required=True, help="train 0-999999, validation 1000000-1999999, "

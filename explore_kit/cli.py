@@ -290,6 +290,19 @@ def _cmd_sim_to_sim(args) -> int:
     return 0
 
 
+def _cmd_worlds_agree(args) -> int:
+    from explore_kit.evaluate import worlds_agree as agree
+
+    policies = {**agree.baseline_policies(args.baselines),
+                **(agree.reproduction_policies(args.runs) if args.runs else {})}
+    rows = agree.worlds_agree(policies, args.maps, args.starts, jobs=args.jobs)
+    print(agree.markdown(rows))
+    if args.out:
+        agree.write_worlds_agree(args.out, rows)
+        print(f"worlds_agree.md and worlds_agree.json in {args.out}")
+    return 0
+
+
 def _cmd_generate_map(args) -> int:
     """One generated map (explore_kit.world.generate) written as the kit's YAML."""
     from explore_kit.world.generate import generate, parse_size
@@ -441,6 +454,15 @@ def build_parser() -> argparse.ArgumentParser:
     s2s.add_argument("--out", help="folder for sim_to_sim.md and .json")
     s2s.set_defaults(func=_cmd_sim_to_sim)
 
+    agr = sub.add_parser("worlds-agree", help="policies from the fixed starts in pybullet and the twin")
+    agr.add_argument("--maps", type=arguments.names, default=["map1", "map2", "real/tb3_sandbox", "real/depot"])
+    agr.add_argument("--starts", type=arguments.positive_int, default=50, help="starts per map (default 50)")
+    agr.add_argument("--baselines", type=arguments.names, default=list(BASELINE_NAMES))
+    agr.add_argument("--runs", help="a reproduction whose seed-0 policies run too (best.pt, best_paper.pt)")
+    agr.add_argument("--jobs", type=arguments.positive_int, help="parallel processes (default: one per core)")
+    agr.add_argument("--out", help="folder for worlds_agree.md and .json")
+    agr.set_defaults(func=_cmd_worlds_agree)
+
     gen = sub.add_parser("generate-map", help="a seeded training map (rooms, corridors, doors, clutter) as YAML")
     gen.add_argument("--seed", type=arguments.seed, required=True, help="train 0-999999, validation 1000000-1999999, "
                      "test from 2000000 (explore_kit.world.generate)")
@@ -449,20 +471,6 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
     gen.set_defaults(func=_cmd_generate_map)
     return parser
-
-
-def _os_error_message(err: OSError, args) -> str:
-    """One sentence for a failed file operation: the reason and the path (the file if the
-    error names one, else the command's output option)."""
-    reason = err.strerror or str(err) or type(err).__name__
-    if err.filename is not None:
-        second = f" -> '{err.filename2}'" if err.filename2 is not None else ""
-        return f"{reason}: '{err.filename}'{second}."
-    for option in ("out", "rrd", "json"):
-        value = getattr(args, option, None)
-        if value:
-            return f"{reason} while writing --{option} '{value}'."
-    return f"{reason}."
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -479,7 +487,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except OSError as err:  # a read-only --out, a full disk, a folder where a file should be
         # The kit's own errors (a missing map or policy) are sentences; the OS's get one.
-        message = str(err) if err.errno is None else _os_error_message(err, args)
+        message = str(err) if err.errno is None else arguments.os_error_message(err, args)
         print(f"explore-kit {args.command}: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

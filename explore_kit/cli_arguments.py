@@ -1,4 +1,5 @@
-"""The command line's argument types: seeds, counts and names, each with the limits it takes.
+"""The command line's argument types: seeds, counts and names, each with the limits it takes;
+and the one sentence a failed file operation gets (`os_error_message`).
 
 Each type is an argparse `type=`: it turns the text typed into a value, or raises
 argparse.ArgumentTypeError with one sentence that says what was expected.
@@ -88,3 +89,17 @@ def int_at_least(minimum: int, meaning: str):
 
 positive_int = int_at_least(1, "at least 1")
 non_negative_int = int_at_least(0, "0 (never) or more")
+
+
+def os_error_message(err: OSError, args) -> str:
+    """One sentence for a failed file operation: the reason and the path (the file if the
+    error names one, else the command's output option)."""
+    reason = err.strerror or str(err) or type(err).__name__
+    if err.filename is not None:
+        second = f" -> '{err.filename2}'" if err.filename2 is not None else ""
+        return f"{reason}: '{err.filename}'{second}."
+    for option in ("out", "rrd", "json"):
+        value = getattr(args, option, None)
+        if value:
+            return f"{reason} while writing --{option} '{value}'."
+    return f"{reason}."

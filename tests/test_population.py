@@ -6,8 +6,9 @@ import pytest
 import torch
 
 from explore_kit.learn.fast import flat_nets as fastnets
-from explore_kit.config import AgentConfig, EnvConfig, quick
-from explore_kit.learn.fast.population import train_population
+from explore_kit.config import AgentConfig, EnvConfig, paper, quick
+from explore_kit.learn.fast.population import Member, Population, train_population
+from explore_kit.learn.fast.population_checks import PopulationRun
 from explore_kit.store.run_folder import RunFolder
 from explore_kit.learn.train import train
 
@@ -184,10 +185,38 @@ def test_stacked_ops_give_each_nets_own_bits():
 
 
 def test_measure_population_speed_reports_every_figure():
-    from explore_kit.learn.fast.population import measure_population_speed
+    from explore_kit.learn.fast.population_speed import measure_population_speed
 
     speeds = measure_population_speed(k=2, reward="curiosity", seconds=0.1, rounds=1)
     for key in ("population_steps_per_s_per_core", "single_run_steps_per_s",
                 "env_alone_steps_per_s", "ratio_median"):
         assert speeds[key] > 0, key
     assert speeds["k"] == 2 and len(speeds["population_rounds"]) == 1
+
+
+def test_the_twin_population_splits_its_time_into_parts_and_the_timers_change_no_number():
+    from explore_kit.learn.fast.population_speed import PARTS, measure_population_speed, time_parts
+
+    speeds = measure_population_speed(k=2, reward="curiosity", seconds=0.2, rounds=1, sim="twin")
+    split = speeds["split"]
+    assert speeds["sim"] == "twin" and tuple(split) == PARTS
+    assert all(share > 0 for share in split.values()), split
+    assert 0.5 < sum(split.values()) <= 1.0, split  # the parts are most of a tick, never more
+
+    # The same two runs ticked with and without the timers: the same transitions and losses.
+    def ticked(timed: bool):
+        config = replace(paper(), env=replace(paper().env, sim="twin"))
+        population = Population([Member(PopulationRun(r, s, None, config), "map1", False, False)
+                                 for r, s in (("curiosity", 0), ("extrinsic", 1))])
+        spent = time_parts(population) if timed else None
+        for _ in range(80):
+            population.tick()
+        sums = [(m.sums.ret_ext, m.sums.ret_int, list(m.sums.losses_q), float(m.run.buffer.obs[:80].sum()))
+                for m in population.members]
+        for member in population.members:
+            member.close()
+        return sums, spent
+
+    plain, _ = ticked(False)
+    timed, spent = ticked(True)
+    assert plain == timed and spent["updates"] > 0

@@ -20,8 +20,12 @@ Keys (figures per second are env steps per second unless said otherwise):
   backend (`AgentConfig.backend="torch"`), in the same turns, and the fast backend's speed over it.
 - `rerun_overhead_pct`: a Map-2 evaluation with every step logged against the same one unlogged.
 - `frontier_steps_per_s`: the frontier explorer, one round per start of Map-2's fixed set.
-- `population_steps_per_s_per_core`: K = 6 curiosity runs trained as one population
-  (`population.measure_population_speed`).
+- `population_steps_per_s_per_core`: K = 6 curiosity runs trained as one population in pybullet
+  (`population_speed.measure_population_speed`).
+- `twin_population_steps_per_s_per_core`: K = 10 curiosity runs (a `reproduce` population: 20
+  runs on 2 cores) trained as one population in the twin, updates included, and
+  `twin_population_split`: the share of its time in the world, acting, the intrinsic reward,
+  storing, the updates and the episode ends (`population_speed.PARTS`).
 - `lidar_grid_vs_pybullet`: the grid lidar's scans against pybullet's ray casts on Map-2
   (`lidar_grid.measure_grid_vs_pybullet`).
 - `twin_steps_per_s_per_core`, `twin_vs_pybullet`: the numba twin's env steps per second, K = 64
@@ -87,6 +91,27 @@ def _spread_list(spread):
     return None if spread is None else [float(v) for v in spread]
 
 
+def _population(results: dict, notes: dict, name: str, quick: bool, k: int, sim: str) -> None:
+    """`{name}_steps_per_s_per_core` (with its spread), `{name}_vs_single_run` and
+    `{name}_split` from `population_speed.measure_population_speed` (K = k curiosity runs in
+    world `sim`); all null, with the reason in notes, if it cannot run."""
+    measured, why = _external("learn.fast.population_speed", "measure_population_speed", k=k,
+                              reward="curiosity", seconds=1.0 if quick else 2.5,
+                              rounds=2 if quick else 4, sim=sim)
+    key = f"{name}_steps_per_s_per_core"
+    for field in (key, f"{key}_spread", f"{name}_vs_single_run", f"{name}_vs_single_run_spread"):
+        results[field] = None
+    if measured is not None:
+        results[key] = measured["population_steps_per_s_per_core"]
+        results[f"{key}_spread"] = _median_spread(measured["population_rounds"])[1]
+        results[f"{name}_vs_single_run"] = measured["ratio_median"]
+        results[f"{name}_vs_single_run_spread"] = _spread_list(measured["ratio_spread"])
+        results[f"{name}_split"] = measured["split"]
+        results[name] = measured
+    if why:
+        notes[key] = why
+
+
 # --- the whole benchmark ----------------------------------------------------------------------
 
 class _Sections:
@@ -138,23 +163,9 @@ def run(quick: bool = False) -> dict:
     _put(results, "frontier_steps_per_s", frontier_rounds(1 if quick else 3))
     section("population")
 
-    population, why = _external("learn.fast.population", "measure_population_speed", k=6,
-                                reward="curiosity", seconds=1.0 if quick else 2.5,
-                                rounds=2 if quick else 4)
-    key = "population_steps_per_s_per_core"
-    results[key] = results[f"{key}_spread"] = None
-    results["population_vs_single_run"] = results["population_vs_single_run_spread"] = None
-    if population is not None:
-        if key not in population:
-            why = f"measure_population_speed returned no {key}: {sorted(population)}"
-        results[key] = population.get(key)
-        if population.get("population_rounds"):
-            results[f"{key}_spread"] = _median_spread(population["population_rounds"])[1]
-        results["population_vs_single_run"] = population.get("ratio_median")
-        results["population_vs_single_run_spread"] = _spread_list(population.get("ratio_spread"))
-        results["population"] = population
-    if why:
-        notes[key] = why
+    _population(results, notes, "population", quick, k=6, sim="pybullet")
+    section("twin_population")
+    _population(results, notes, "twin_population", quick, k=10, sim="twin")
 
     section("lidar_grid")
     grid, why = _external("world.lidar_grid", "measure_grid_vs_pybullet", map_name="map2",
@@ -207,6 +218,7 @@ TARGETS = {
     "rerun_overhead_pct": ("<=", 10),
     "frontier_steps_per_s": (">=", 200),
     "population_steps_per_s_per_core": (">=", 1500),
+    "twin_population_steps_per_s_per_core": (">=", 2000),
     "twin_steps_per_s_per_core": (">=", 50_000),
     "twin_vs_pybullet": (">=", 40),
     "checkpoint_overhead_pct": ("<=", 5),
@@ -226,7 +238,8 @@ def format_table(results: dict) -> str:
     it is met; then the notes (why a measure is null)."""
     lines = [f"{'measure':34s} {'median':>10s} {'spread [min, max]':>18s}  target"]
     for key, value in results.items():
-        if key.endswith("_spread") or key in ("notes", "population", "lidar_grid", "twin", "bench_sections_s"):
+        if key.endswith(("_spread", "_split")) or key in (
+                "notes", "population", "twin_population", "lidar_grid", "twin", "bench_sections_s"):
             continue
         spread = results.get(f"{key}_spread")
         target = ""
@@ -238,6 +251,10 @@ def format_table(results: dict) -> str:
                 ok = {">=": value >= bound, "<": value < bound, "<=": value <= bound}[op]
                 target = f"{op} {bound}  {'ok' if ok else 'MISSED'}"
         lines.append(f"{key:34s} {_shown(value):>10s} {'' if spread is None else _shown(spread):>18s}  {target}")
+    for name in ("population", "twin_population"):
+        if results.get(f"{name}_split"):
+            lines.append(f"{name} time: " + ", ".join(
+                f"{part} {100 * share:.0f} %" for part, share in results[f"{name}_split"].items()))
     if "bench_sections_s" in results:
         lines.append("parts [wall s, CPU s]: " + ", ".join(
             f"{name} {wall:.0f}/{cpu:.0f}" for name, (wall, cpu) in results["bench_sections_s"].items()))

@@ -26,24 +26,23 @@ it costs little.
 
     rows = train_population(quick(), runs=[("curiosity", 0, "out/c0"), ("extrinsic", 1, "out/e1")])
 
-`measure_population_speed` times a population against a single run (env steps per second).
+`population_speed.measure_population_speed` times a population against a single run (env steps
+per second) and splits a tick's time into its parts.
 """
 
 from __future__ import annotations
 
 import math
-import statistics
-import time
 
 import numpy as np
 import torch
 from tqdm.auto import tqdm
 
 from explore_kit.config import TrainConfig, paper
-from explore_kit.learn.agent import epsilon_at, fast_q_update, td_target
+from explore_kit.learn.agent import fast_q_update, td_target
 from explore_kit.learn.curiosity import (fast_forward_model_update, forward_model_input,
                                          prediction_error)
-from explore_kit.learn.episode import EpisodeSums, make_env
+from explore_kit.learn.episode import EpisodeSums
 from explore_kit.learn.fast import flat_nets as fastnets
 from explore_kit.learn.fast.population_checks import (PopulationRun, check_population,
                                                       stacks_curiosity)
@@ -334,104 +333,3 @@ def _run(population: Population, progress) -> None:
     finally:
         if bar is not None:
             bar.close()
-
-
-# --- speed ------------------------------------------------------------------------------------
-
-
-class _SingleRun:
-    """One run stepped as train() steps it (learner.Learner: an update per env step), for timing."""
-
-    def __init__(self, config: TrainConfig, map_name, reward: str, seed: int):
-        self.run, self.config = Run(config, map_name, reward, seed), config
-        self.obs = self.run.env.reset(seed=seed)[0]
-        self.epsilon = epsilon_at(0, config.agent)
-
-    def steps(self, seconds: float) -> tuple[int, float, float]:
-        """Env steps for about `seconds`: (steps, wall [s], CPU [s])."""
-        run, steps = self.run, 0
-        wall0, cpu0 = time.perf_counter(), time.process_time()
-        while time.perf_counter() - wall0 < seconds:
-            action = run.agent.act(self.obs, self.epsilon, run.rng)
-            next_obs, reward, terminated, truncated, _ = run.env.step(action)
-            run.learner(self.obs, action, reward, next_obs, terminated)
-            self.obs = run.env.reset()[0] if (terminated or truncated) else next_obs
-            steps += 1
-        return steps, time.perf_counter() - wall0, time.process_time() - cpu0
-
-
-class _EnvAlone:
-    """The env with uniformly random actions and no learning: the floor under every step."""
-
-    def __init__(self, config: TrainConfig, map_name, seed: int):
-        self.env, self.rng = make_env(map_name, config), np.random.default_rng(seed)
-        self.env.reset(seed=seed)
-
-    def steps(self, seconds: float) -> tuple[int, float, float]:
-        """Env steps for about `seconds`: (steps, wall [s], CPU [s])."""
-        steps, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
-        while time.perf_counter() - wall0 < seconds:
-            _, _, terminated, truncated, _ = self.env.step(int(self.rng.integers(3)))
-            if terminated or truncated:
-                self.env.reset()
-            steps += 1
-        return steps, time.perf_counter() - wall0, time.process_time() - cpu0
-
-
-def _population_steps(population: Population, seconds: float) -> tuple[int, float, float]:
-    """Env steps of all members for about `seconds`: (steps, wall [s], CPU [s])."""
-    steps, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
-    while time.perf_counter() - wall0 < seconds:
-        steps += len(population.members)
-        population.tick()
-    return steps, time.perf_counter() - wall0, time.process_time() - cpu0
-
-
-def measure_population_speed(k: int = 6, reward: str = "curiosity", seconds: float = 5.0,
-                             rounds: int = 3, map="map1") -> dict:
-    """Env steps per second per core [1/s] of a population of `k` runs and of a single run,
-    both learning every step (the paper preset, one torch thread, so one core each).
-
-    After a warm-up (both fill a batch and run), rounds A B C A B C ...: A a population
-    round, B a single-run round, C the env alone (random actions, no learning: the ceiling
-    of any training loop), each about `seconds` long. Returns the medians over rounds of
-    the three speeds (wall time, and per CPU second of this process, which a busy machine
-    disturbs less), the median ratio A/B of paired rounds with its spread (min, max), and
-    every round's speeds.
-    """
-    config = paper()
-    set_torch_for_small_nets()
-    population = Population([Member(PopulationRun(reward, seed, None, config), map, False, False)
-                             for seed in range(k)])
-    single = _SingleRun(config, map, reward, 100)
-    env_alone = _EnvAlone(config, map, 200)
-    try:
-        warm = config.agent.batch_size + 20
-        for _ in range(warm):  # fill a batch, then a few updates
-            population.tick()
-        while len(single.run.buffer) < warm:
-            single.steps(0.05)
-        a_rounds, b_rounds, c_rounds = [], [], []
-        for _ in range(rounds):
-            a_rounds.append(_population_steps(population, seconds))
-            b_rounds.append(single.steps(seconds))
-            c_rounds.append(env_alone.steps(seconds))
-    finally:
-        for member in population.members:
-            member.close()
-        single.run.close()
-        env_alone.env.close()
-    wall = lambda rounds_: [s / w for s, w, _ in rounds_]
-    cpu = lambda rounds_: [s / c for s, _, c in rounds_]
-    ratios = [a / b for a, b in zip(wall(a_rounds), wall(b_rounds))]
-    return {"population_steps_per_s_per_core": statistics.median(wall(a_rounds)),
-            "single_run_steps_per_s": statistics.median(wall(b_rounds)),
-            "population_steps_per_cpu_s": statistics.median(cpu(a_rounds)),
-            "single_run_steps_per_cpu_s": statistics.median(cpu(b_rounds)),
-            "env_alone_steps_per_s": statistics.median(wall(c_rounds)),
-            "env_alone_steps_per_cpu_s": statistics.median(cpu(c_rounds)),
-            "ratio_median": statistics.median(ratios),
-            "ratio_spread": (min(ratios), max(ratios)),
-            "k": k, "reward": reward, "seconds_per_round": seconds, "rounds": rounds,
-            "population_rounds": wall(a_rounds), "single_rounds": wall(b_rounds),
-            "env_alone_rounds": wall(c_rounds)}

@@ -22,8 +22,8 @@ reproduce: $(STAMP)        ## the paper reproduction: train both rewards on Map-
 test: $(STAMP)             ## unit tests and the notebooks in quick mode
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP)            ## speed benchmark, printed and written to runs/bench.json
-	$(BIN)/explore-kit bench --json runs/bench.json
+bench: $(STAMP)            ## speed benchmark, printed and written to results/bench.json (the committed one)
+	$(BIN)/explore-kit bench --json results/bench.json
 
 mutants: $(STAMP)          ## break the code that trained results/ one line at a time (Eq. 6, 7, 9, TD loss, fast nets, population, epsilon, sync, rewards); every break must fail a test
 	$(BIN)/python scripts/mutants.py

@@ -48,13 +48,14 @@ class EnvConfig:
     """Free distance kept around a random start pose [m] (used when a map gives no start)."""
     random_start: bool = False
     """Start each episode at a random free pose instead of the map's `start`."""
-    sim: str = "pybullet"
+    sim: str = field(default_factory=lambda: default_sim())
     """The world the robot runs in (not in the paper): "pybullet" (explore_kit.world.sim, the
-    kit's physics: the walls as a mesh, the robot's URDF, contacts; every run in results/) or
-    "twin" (explore_kit.world.twin: the numba twin, the motion fitted to pybullet's, the
-    LiDAR marched on the grid, the body box against the wall cells; much faster per step).
-    What a run's config says is what it ran in: where pybullet is missing, the CLI and
-    `from_environment()` pick "twin" and say so once (SIMS, `default_sim`)."""
+    kit's physics: the walls as a mesh, the robot's URDF, contacts) or "twin"
+    (explore_kit.world.twin: the numba twin, the motion fitted to pybullet's, the LiDAR
+    marched on the grid, the body box against the wall cells; much faster per step). The
+    default is "pybullet" where pybullet imports, else "twin", said once per process
+    (`default_sim`); an explicit "pybullet" where it is missing is refused when an env is
+    made. What a run's config says is what it ran in."""
 
     def __post_init__(self):
         check_choice(self.sim, SIMS, "sim")

@@ -45,9 +45,15 @@ def without_wall_time(lines):
     return [line.rsplit(",", 1)[0] for line in lines]
 
 
+def reference_preset():
+    """paper() in the world results/ trained in (the manifest's env.sim; pybullet if unnamed)."""
+    sim = manifest()["config"]["env"].get("sim", "pybullet")
+    return replace(paper(), env=replace(paper().env, sim=sim))
+
+
 def test_reference_run_used_the_paper_preset():
     # A field added since (AgentConfig.backend) reads as its default, which the run used.
-    assert from_dict(manifest()["config"]) == paper(), (
+    assert from_dict(manifest()["config"]) == reference_preset(), (
         "results/ was made with another config than paper(): rerun 'explore-kit reproduce --out results'")
 
 
@@ -57,7 +63,7 @@ def test_first_episodes_match_the_reference_run(tmp_path, monkeypatch, reward, o
     if other_versions:  # the comparison a machine with other versions makes, run here too
         monkeypatch.setattr(sys.modules[__name__], "versions_differ",
                             lambda out: {"torch": ("as in results/", "another")})
-    train(replace(paper(), episodes=EPISODES), reward=reward, seed=0, out_dir=tmp_path, progress=False)
+    train(replace(reference_preset(), episodes=EPISODES), reward=reward, seed=0, out_dir=tmp_path, progress=False)
     reference_log = run_folder(reward, 0) / LOG_FILE
     if not versions_differ(RESULTS_DIR):
         ours = (tmp_path / LOG_FILE).read_text().splitlines()

@@ -1,7 +1,7 @@
 """EnvConfig.sim: the world is part of the config and flows through every protocol.
 
-A run trains in config.env.sim ("pybullet", the default and every run in results/, or "twin",
-the numba twin) and is tested in the world its test config names; the CLI's --sim (train,
+A run trains in config.env.sim ("pybullet", the default where it imports, or "twin", the numba
+twin: the default elsewhere) and is tested in the world its test config names; the CLI's --sim (train,
 evaluate, compare) and reproduce's --train-sim / --test-sim reach the envs. The default config
 is still the one results/ used (its config.json files have no sim field and read as pybullet).
 """
@@ -111,10 +111,11 @@ def test_without_pybullet_a_run_is_refused_and_the_default_config_picks_the_twin
     monkeypatch.setattr(sim_module, "p", None)  # has_pybullet() False, require_pybullet refuses
     monkeypatch.setattr(config_module, "pybullet_imports", lambda: False)
     monkeypatch.setattr(config_module, "_fallback_said", False)
-    with pytest.raises(ImportError, match="pybullet is not installed"):
-        make_env("map1", tiny("pybullet"))  # the config says pybullet: no silent twin
     with warnings.catch_warnings(record=True) as said:
         warnings.simplefilter("always")
+        assert EnvConfig().sim == "twin" and paper().env.sim == quick().env.sim == "twin"
+        with pytest.raises(ImportError, match="pybullet is not installed"):
+            make_env("map1", tiny("pybullet"))  # the config says pybullet: no silent twin
         assert from_environment().env.sim == "twin"
         assert _with_sim(paper(), None).env.sim == "twin"
         env = ExploreEnv("map1")  # an env given no sim: the twin too

@@ -33,10 +33,14 @@ def measured_turn_deg(wheel_speed_rad_s: float, steps: int = 12) -> float:
 @exercise_check
 def check_ex_01_1(turn_deg_per_step: Callable, robot, env_cfg, measured_deg: float):
     """turn_deg_per_step(wheel speed, wheel radius, separation, period) against the simulator,
-    at the kit's wheel speed and at half of it (so a constant cannot pass)."""
+    at the kit's wheel speed and at half of it (so a constant cannot pass). The twin's motion
+    is identified at the kit's wheel speed only, so where the default world is the twin (no
+    pybullet) the half-speed turn is the measured one halved (pybullet turns 1.3 % more)."""
     for speed, measured in ((env_cfg.wheel_speed_rad_s, measured_deg),
                             (env_cfg.wheel_speed_rad_s / 2, None)):
-        if measured is None:
+        if measured is None and EnvConfig().sim == "twin":
+            measured = measured_deg * speed / env_cfg.wheel_speed_rad_s
+        elif measured is None:
             measured = measured_turn_deg(speed)
         answer = turn_deg_per_step(speed, robot.wheel_radius_m, robot.wheel_separation_m,
                                    env_cfg.control_period_s)

@@ -59,9 +59,10 @@ def _always_left(obs):
 
 
 def explorer(obs):
-    """Drive on while nothing is within 0.75 m ahead (beams 80-119, about ±18°), else turn to
-    the roomier side: lasts all 400 steps from Map-1's start (notebook 02, Exercise 4)."""
-    if obs[80:120].min() >= 0.15:
+    """Drive on while nothing is within 1.0 m ahead (beams 80-119, about ±18°), else turn to
+    the roomier side: lasts all 400 steps from Map-1's start in both worlds (notebook 02,
+    Exercise 4; at 0.75 m it grazes a wall at step 329 in the twin, not in pybullet)."""
+    if obs[80:120].min() >= 0.20:
         return 0
     return 1 if obs[100:].mean() > obs[:100].mean() else 2
 

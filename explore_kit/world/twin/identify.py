@@ -12,10 +12,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as p
 
 from explore_kit.config import EnvConfig
 from explore_kit.world.env import ExploreEnv
+from explore_kit.world.sim import p  # None where pybullet is missing: recording needs it
 from explore_kit.world.twin.motion import step_many
 
 SETTLE_STEPS = 12

@@ -184,9 +184,9 @@ def _cmd_evaluate(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from explore_kit.experiments.reproduce import reproduce, summary_table
+    from explore_kit.experiments.reproduce import TRAIN_SIM, reproduce, summary_table
 
-    config = with_sim(_config(args.quick, args.episodes), args.train_sim)
+    config = with_sim(_config(args.quick, args.episodes), args.train_sim or TRAIN_SIM)
     test_sim = with_sim(config, args.test_sim).env.sim
     rrd = _check_recording_path(args.rrd) if args.rrd else None
 
@@ -382,8 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--address", metavar="ADDR",
                      help="with --executor ray: a Ray cluster's head (host:port, ray://host:port "
                           "or auto); default: a Ray started on this machine")
-    rep.add_argument("--train-sim", choices=SIMS, help="the world the runs train in: pybullet "
-                     "(the default where it imports) or twin")
+    rep.add_argument("--train-sim", choices=SIMS, help="the world the runs train in: twin "
+                     "(the default) or pybullet")
     rep.add_argument("--test-sim", choices=SIMS, help="the world the policies and baselines are "
                      "tested in (default: pybullet where it imports, else twin)")
     rep.set_defaults(func=_cmd_reproduce)

@@ -149,6 +149,16 @@ def test_cli_compare_takes_sim(tmp_path, worlds):
     assert worlds and {sim for _, sim in worlds} == {"twin"}
 
 
+def test_cli_reproduce_trains_in_the_twin_and_tests_in_pybullet_by_default(tmp_path, worlds):
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--quick", "--episodes", "2", "--seeds", "0", "--jobs", "1",
+                 "--maps", "map2", "--baselines", "spin", "--no-rrd", "--out", str(out)]) == 0
+    assert {sim for name, sim in worlds if name == "Map-1"} == {"twin"}
+    assert {sim for name, sim in worlds if name == "Map-2"} == {"pybullet"}
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["config"]["env"]["sim"] == "twin" and manifest["test_sim"] == "pybullet"
+
+
 def test_cli_reproduce_trains_in_the_twin_and_tests_in_pybullet(tmp_path, worlds):
     out = tmp_path / "rep"
     assert main(["reproduce", "--quick", "--episodes", "2", "--seeds", "0", "--jobs", "1",

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from explore_kit.config import TrainConfig, default_jobs, paper
+from explore_kit.config import TrainConfig, default_jobs, default_sim, paper
 from explore_kit.evaluate.baselines import make_baseline
 from explore_kit.evaluate.compare import PolicySpec, markdown, outcome, report
 from explore_kit.evaluate.protocol import load_results, run_on_starts, save_results
@@ -174,6 +174,12 @@ def _run_task(task) -> str:
     return train_and_test(*args) if kind == "population" else str(evaluate_baseline(*args))
 
 
+TRAIN_SIM = "twin"
+"""The world `reproduce` trains in unless told: the twin, because training the paper's protocol
+in the twin and testing in pybullet decides no difference against training in pybullet
+(results/sim_to_sim.md, 10 seeds per side); the tests run in pybullet where it imports
+(`config.default_sim`)."""
+
 DEFAULT_SEEDS = tuple(range(10))
 """Training seeds per reward: ten, so that intervals over seeds can decide something."""
 
@@ -192,12 +198,14 @@ def reproduce(out_dir="runs/reproduce", seeds=DEFAULT_SEEDS, config: TrainConfig
     seed's two policies side by side in out_dir/test_map2.rrd. The folder is locked while
     this runs (`store.lock.FolderLock`); resume_command is printed when a run is cut.
     executor, address: where the runs execute (`executors.run_tasks`: a local process pool by
-    default, or Ray); checked before anything runs. The runs train in config.env.sim and their
-    policies and the baselines are tested in test_sim (None: the same world; e.g. train in
-    "twin", test in "pybullet"); manifest.json records both.
+    default, or Ray); checked before anything runs. The runs train in config.env.sim (config
+    None: the paper preset in `TRAIN_SIM`, the twin) and their policies and the baselines are
+    tested in test_sim (None: pybullet where it imports, else the twin); manifest.json
+    records both.
     """
     check_executor(executor, address)
-    config = config if config is not None else paper()
+    config = config if config is not None else in_sim(paper(), TRAIN_SIM)
+    test_sim = test_sim if test_sim is not None else default_sim()
     test_sim = in_sim(config, test_sim).env.sim  # checked (EnvConfig.sim) before anything runs
     check_inputs([(reward, config) for reward in REWARDS], maps, baselines, config.env)
     out = Path(out_dir)

@@ -2,8 +2,9 @@
 
 A run trains in config.env.sim ("pybullet", the default where it imports, or "twin", the numba
 twin: the default elsewhere) and is tested in the world its test config names; the CLI's --sim (train,
-evaluate, compare) and reproduce's --train-sim / --test-sim reach the envs. The default config
-is still the one results/ used (its config.json files have no sim field and read as pybullet).
+evaluate, compare) and reproduce's --train-sim / --test-sim reach the envs; reproduce trains in
+the twin and tests in pybullet unless told. results/ was trained in the twin (its config.json
+files say so); results/trained_in_pybullet's have no sim field and read as pybullet.
 """
 
 import json

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from explore_kit.config import EnvConfig, quick
+from explore_kit.world.maps import _maps_root
 from explore_kit.store.logs import truncate_log
 from explore_kit.store.lock import FolderInUseError, FolderLock
 from explore_kit.store.run_folder import RunFolder
@@ -221,9 +222,11 @@ def test_resume_refuses_another_map_seed_reward_or_config_naming_it(tmp_path, ch
         train(tiny(), seed=7, out_dir=out, progress=False, recorder=CtrlCAt(episode=1), record_every=1)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     kwargs = {"config": tiny(), "map": "map1", "seed": 7, "reward": "extrinsic", **change}
+    maps_before = sorted(p.name for p in _maps_root().iterdir())
     with pytest.raises(ValueError, match=f"Cannot resume the run in .*: {message}"):
         train(out_dir=out, progress=False, resume=True, **kwargs)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing changed
+    assert sorted(p.name for p in _maps_root().iterdir()) == maps_before  # no start set made either
 
 
 def test_resume_of_a_complete_run_or_an_empty_folder_says_so(tmp_path):

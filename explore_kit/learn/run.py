@@ -119,6 +119,8 @@ class Run:
         holds another run, or a run while neither overwrite nor resume is set.
         """
         folder = open_run_folder(out_dir, overwrite, resume, map_name, reward, seed)
+        if folder is not None:  # the folder's refusals first, read-only
+            folder.check_can_open(run_context(config, map_name, reward, seed))
         # Every input is checked (options, the map, the validation starts) by building the
         # run's parts before the folder is opened: a refused run changes nothing on disk.
         run = cls(config, map_name, reward, seed)

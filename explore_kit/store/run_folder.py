@@ -154,11 +154,24 @@ class RunFolder:
         if self.overwrite:
             self._move_aside()
             self._new_run = True
-        elif self.resume:
+        else:
+            self._refuse(saved, self.context)
+            if not self.resume:
+                self._new_run = True
+                self._had = {name for name in RUN_FILES if self.file(name).exists()}
+        checkpoint = self._load_checkpoint() if self.resume else None
+        if not self.resume:  # a resumed run's config.json is rewritten once its logs are checked
+            self._write_config()
+        return checkpoint
+
+    def _refuse(self, saved: dict | None, context: dict) -> None:
+        """ValueError in one sentence if this folder, holding `saved` (its config.json's
+        context), cannot take the run `context` without --overwrite."""
+        if self.resume:
             if saved is None:
                 raise ValueError(f"Cannot resume: '{self.path}' holds no run (no {CONFIG_FILE}); "
                                  f"drop --resume to start one.")
-            differs = self._difference(saved, self.context)
+            differs = self._difference(saved, context)
             if differs:
                 raise ValueError(f"Cannot resume the run in '{self.path}': its {differs}; pass "
                                  f"the options it was started with, or --overwrite.")
@@ -170,13 +183,17 @@ class RunFolder:
                                  f"pass --overwrite to replace it.")
             raise ValueError(f"Output folder '{self.path}' already holds an unfinished run: "
                              f"pass --resume to continue it or --overwrite to start again.")
-        else:
-            self._new_run = True
-            self._had = {name for name in RUN_FILES if self.file(name).exists()}
-        checkpoint = self._load_checkpoint() if self.resume else None
-        if not self.resume:  # a resumed run's config.json is rewritten once its logs are checked
-            self._write_config()
-        return checkpoint
+
+    def check_can_open(self, context: dict) -> None:
+        """`open`'s refusals, read-only and without the lock, so that a run refused by its
+        folder is refused before anything is built (a run's validator writes its start set).
+        A folder with a leftover `--overwrite` (ASIDE_DIR), or with a lock file (another process
+        may hold it), is left to `open`, which restores or names it first; `open` checks
+        everything again either way."""
+        if (self.overwrite or not self.path.is_dir() or self.file(ASIDE_DIR).exists()
+                or self.file(LOCK_FILE).exists()):
+            return
+        self._refuse(self._saved_context(), json.loads(json.dumps(context)))
 
     def check_same_run(self, context: dict) -> None:
         """ValueError naming what differs if the folder's run is not `context`'s."""

@@ -11,6 +11,7 @@ import dataclasses
 import importlib
 import math
 import os
+import sys
 import warnings
 from dataclasses import asdict, dataclass, field, replace
 
@@ -264,6 +265,16 @@ def pybullet_imports() -> bool:
     return True
 
 
+def _caller_level() -> int:
+    """The warnings stacklevel of the first caller outside this module and the dataclass
+    code it generates (EnvConfig's __init__), so the warning names the user's line."""
+    level, frame = 2, sys._getframe(2)
+    while frame is not None and (frame.f_code.co_filename == __file__ or (
+            frame.f_code.co_filename == "<string>" and frame.f_code.co_name == "__init__")):
+        level, frame = level + 1, frame.f_back
+    return level
+
+
 def default_sim() -> str:
     """The world of a default config: 'pybullet' where pybullet imports, else 'twin', with a
     RuntimeWarning (TWIN_FALLBACK) the first time in this process."""
@@ -272,7 +283,7 @@ def default_sim() -> str:
         return "pybullet"
     if not _fallback_said:
         _fallback_said = True
-        warnings.warn(TWIN_FALLBACK, RuntimeWarning, stacklevel=3)
+        warnings.warn(TWIN_FALLBACK, RuntimeWarning, stacklevel=_caller_level())
     return "twin"
 
 

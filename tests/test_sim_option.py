@@ -49,18 +49,22 @@ def worlds(monkeypatch):
     return made
 
 
-def test_the_default_world_is_pybullet_and_results_configs_still_read_as_paper():
+def test_the_default_world_is_pybullet_and_results_configs_read_as_paper_in_their_world():
     assert paper().env.sim == quick().env.sim == EnvConfig().sim == "pybullet"
     stored = json.loads(json.dumps(paper().to_dict()))
     assert stored["env"]["sim"] == "pybullet"  # recorded in config.json like any field
     assert from_dict(stored) == paper()
+    in_twin = replace(paper(), env=replace(paper().env, sim="twin"))
     files = sorted(RESULTS_DIR.glob("*_seed*/config.json"))
     assert files, "results/ holds its runs"
-    for file in files:
+    for file in files:  # results/: trained in the twin, which config.json says
+        assert from_dict(json.loads(file.read_text())["config"]) == in_twin, file
+    assert from_dict(json.loads((RESULTS_DIR / "manifest.json").read_text())["config"]) == in_twin
+    old = sorted((RESULTS_DIR / "trained_in_pybullet").glob("*_seed*/config.json"))
+    assert len(old) == 20
+    for file in old:  # written before the field existed: read as pybullet
         values = json.loads(file.read_text())["config"]
-        assert "sim" not in values["env"]  # written before the field existed
-        assert from_dict(values) == paper(), file
-    assert from_dict(json.loads((RESULTS_DIR / "manifest.json").read_text())["config"]) == paper()
+        assert "sim" not in values["env"] and from_dict(values) == paper(), file
 
 
 def test_an_unknown_world_is_refused_in_one_sentence():

@@ -235,3 +235,25 @@ def test_explored_cells_of_several_robots_over_steps_equal_coverage_grids(name):
             grids[i].update(tuple(float(v) for v in twin.states[i, :3]), ranges[i])
             assert np.array_equal(twin.explored(i), grids[i].explored), (step, i)
             assert twin.n_seen[i] == grids[i].n_seen, (step, i)
+
+
+@pytest.mark.parametrize("name", ["map1", "map2", "real/depot", "real/tb3_sandbox"])
+def test_beams_that_jump_far_from_walls_give_the_bits_of_the_full_march(name):
+    """kernel.cast's jumps over crossings far from walls (SKIP_CELLS_LESS) change no bit of
+    any beam: the same float32 ranges and graze flags with jumps forced on and off, from
+    2,000 poses (inside walls too) on each map."""
+    from explore_kit.world.twin import kernel
+
+    occ = load_map(name)
+    on, off = TwinWorld(occ, CONFIG, 1), TwinWorld(occ, CONFIG, 1)
+    on.map_i[0, kernel.MI_JUMPS], off.map_i[0, kernel.MI_JUMPS] = 1, 0
+    rng = np.random.default_rng(7)
+    (x0, y0), (rows, cols) = occ.origin_m, occ.shape
+    poses = np.stack([x0 + rng.uniform(0, cols * occ.resolution_m, 2000),
+                      y0 + rng.uniform(0, rows * occ.resolution_m, 2000),
+                      rng.uniform(-math.pi, math.pi, 2000)], 1)
+    assert (on.wall_distance > kernel.SKIP_CELLS_LESS).any()  # some beams do jump
+    for pose in poses:
+        ranges_on, grazes_on = on.scan_at(pose)
+        ranges_off, grazes_off = off.scan_at(pose)
+        assert np.array_equal(ranges_on, ranges_off) and np.array_equal(grazes_on, grazes_off), pose

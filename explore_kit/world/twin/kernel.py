@@ -26,7 +26,69 @@ from explore_kit.world.twin.motion import control_step
 # map_f columns (float64 per map)
 MF_OX, MF_OY, MF_RES, MF_RANGE_CELLS = range(4)
 # map_i columns (int64 per map)
-MI_ROWS, MI_COLS, MI_LINES0, MI_LINES1, MI_THR_OFF, MI_GRID_OFF, MI_NCROSS, MI_VERT_OFF = range(8)
+(MI_ROWS, MI_COLS, MI_LINES0, MI_LINES1, MI_THR_OFF, MI_GRID_OFF, MI_NCROSS, MI_VERT_OFF,
+ MI_DIST_OFF, MI_JUMPS) = range(10)
+N_MAP_I = 10
+
+SKIP_CELLS_LESS = 2
+"""A beam at a point whose framed-grid cell lies r cells (chessboard) from the nearest wall cell
+jumps over its next r - SKIP_CELLS_LESS cells of travel: the point is at least r - 1 cells
+from every wall cell, and a crossing that can hit (a wall face or its extension past a
+corner, under 0.5 cells) lies within 0.5 cells of one. Those crossings are not visited, so
+the first hit, and its bits, are those of the full march (range_libc's ray marching, made
+exact)."""
+
+JUMP_WHEN_MEAN_DISTANCE = 10.0
+"""Beams jump on a map whose free cells lie this far [cells] from a wall on average; on the
+others they visit every crossing. Measured, 64 robots, random actions, one core: real/depot
+(0.05 m cells, 20.9 on average) 1.65-2.1 times the steps per second with jumps; Map-1 (0.25 m
+cells, 2.0) 0.7-0.8 times, real/tb3_sandbox (0.05 m cells, 5.3) 0.74-0.78 times: there the
+look-ups cost more than the jumps save."""
+
+LOOKUP_EVERY_CELLS = 6.0
+"""Where the wall is too near to jump, the beam looks the distance up again after this
+much travel [cells] (looking up every cell costs more than it saves on coarse maps)."""
+
+
+@njit(cache=True)
+def chessboard_distance(wall):
+    """uint8 (rows, cols): each cell's chessboard distance [cells] to the nearest True cell
+    of `wall` (0 on one), capped at 255; two raster passes (exact for this metric)."""
+    rows, cols = wall.shape
+    d = np.empty((rows, cols), dtype=np.int64)
+    big = rows + cols + 255
+    for r in range(rows):
+        for c in range(cols):
+            d[r, c] = 0 if wall[r, c] else big
+    for r in range(rows):
+        for c in range(cols):
+            v = d[r, c]
+            if r > 0:
+                v = min(v, d[r - 1, c] + 1)
+                if c > 0:
+                    v = min(v, d[r - 1, c - 1] + 1)
+                if c < cols - 1:
+                    v = min(v, d[r - 1, c + 1] + 1)
+            if c > 0:
+                v = min(v, d[r, c - 1] + 1)
+            d[r, c] = v
+    for r in range(rows - 1, -1, -1):
+        for c in range(cols - 1, -1, -1):
+            v = d[r, c]
+            if r < rows - 1:
+                v = min(v, d[r + 1, c] + 1)
+                if c > 0:
+                    v = min(v, d[r + 1, c - 1] + 1)
+                if c < cols - 1:
+                    v = min(v, d[r + 1, c + 1] + 1)
+            if c < cols - 1:
+                v = min(v, d[r, c + 1] + 1)
+            d[r, c] = v
+    out = np.empty((rows, cols), dtype=np.uint8)
+    for r in range(rows):
+        for c in range(cols):
+            out[r, c] = min(d[r, c], 255)
+    return out
 
 
 @njit(cache=True)
@@ -50,14 +112,16 @@ def _axis(a0, b0, da, db, line_stride, axis, size, range_cells):
 
 
 @njit(cache=True)
-def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, out_ranges, out_graze):
+def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, dist, out_ranges, out_graze):
     """The scan from (x, y, heading) on map m into out_ranges (float32 ranges / max range)
     and out_graze (True: the beam's hit is a face's extension past a wall corner).
 
     GridLidar.march's crossings and rules, visited in order along each beam (Amanatides-Woo)
     so a beam stops at its first hit; a tie between a vertical and a horizontal crossing
-    goes to the vertical one, as there. Beam directions: the fan (cos_a, sin_a) rotated by
-    the heading."""
+    goes to the vertical one, as there. Where the framed grid's chessboard distance `dist`
+    (uint8, rows counted up from the bottom) says no wall is near, the beam jumps over
+    crossings that cannot hit (SKIP_CELLS_LESS). Beam directions: the fan (cos_a, sin_a)
+    rotated by the heading."""
     res = map_f[m, MF_RES]
     range_cells = map_f[m, MF_RANGE_CELLS]
     u0 = (x - map_f[m, MF_OX]) / res + 1.0
@@ -67,6 +131,9 @@ def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, out_ranges, ou
     last = size * 4 - 1
     thr_off = map_i[m, MI_THR_OFF]
     n_cross = map_i[m, MI_NCROSS]
+    dist_off = map_i[m, MI_DIST_OFF]
+    framed_cols = map_i[m, MI_COLS] + 2
+    framed_rows = map_i[m, MI_ROWS] + 2
     ch = np.cos(heading)
     sh = np.sin(heading)
     for j in range(cos_a.shape[0]):
@@ -90,7 +157,32 @@ def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, out_ranges, ou
         graze = False
         tu = t0u if n_cross > 0 else np.inf
         tv = t0v if n_cross > 0 else np.inf
+        # Travel [cells] at which the wall distance is looked up next.
+        check_at = 0.0 if map_i[m, MI_JUMPS] else np.inf
         while True:
+            t_next = min(tu, tv)
+            if t_next >= check_at and t_next < range_cells:
+                # The wall distance at the next crossing's point: far from walls, jump.
+                pu = min(max(int(np.floor(u0 + dx * t_next)), 0), framed_cols - 1)
+                pv = min(max(int(np.floor(v0 + dy * t_next)), 0), framed_rows - 1)
+                r = int(dist[dist_off + pv * framed_cols + pu])
+                if r > SKIP_CELLS_LESS:
+                    t_to = t_next + (r - SKIP_CELLS_LESS)
+                    if tu < t_to:
+                        k = min(max(int(np.floor((t_to - t0u) / stu)), ku), n_cross)
+                        line_u += step_line_u * (k - ku)
+                        ku = k
+                        kuf = float(k)
+                        tu = t0u + stu * kuf if ku < n_cross else np.inf
+                    if tv < t_to:
+                        k = min(max(int(np.floor((t_to - t0v) / stv)), kv), n_cross)
+                        line_v += step_line_v * (k - kv)
+                        kv = k
+                        kvf = float(k)
+                        tv = t0v + stv * kvf if kv < n_cross else np.inf
+                    check_at = t_to
+                    continue
+                check_at = t_next + LOOKUP_EVERY_CELLS
             # The nearer crossing (ties: the vertical line's).
             if tu <= tv:
                 t = tu
@@ -263,7 +355,7 @@ def mark_seen(x, y, heading, cos_a, sin_a, samples, ranges, max_range_m, m, map_
 
 
 @njit(cache=True)
-def step_robots(states, actions, active, robot_map, seen_off, map_f, map_i, low, high, grid,
+def step_robots(states, actions, active, robot_map, seen_off, map_f, map_i, low, high, dist, grid,
                 vertex, free, seen, n_seen, angles, cos_a, sin_a, samples, motion_par, wheel_speed,
                 dt, n_sub, max_range_m, half_len, half_wid, axle, margin, vertex_margin, ranges, grazes,
                 collided):
@@ -280,6 +372,6 @@ def step_robots(states, actions, active, robot_map, seen_off, map_f, map_i, low,
         m = robot_map[i]
         collided[i] = footprint_hits(s[0], s[1], s[2], m, map_f, map_i, grid, vertex, half_len,
                                      half_wid, axle, margin, vertex_margin)
-        cast(s[0], s[1], s[2], cos_a, sin_a, m, map_f, map_i, low, high, ranges[i], grazes[i])
+        cast(s[0], s[1], s[2], cos_a, sin_a, m, map_f, map_i, low, high, dist, ranges[i], grazes[i])
         n_seen[i] += mark_seen(s[0], s[1], s[2], cos_a, sin_a, samples, ranges[i],
                                max_range_m, m, map_f, map_i, free, seen, seen_off[i], cells)

@@ -113,9 +113,9 @@ class TwinWorld:
         self.cos_a, self.sin_a = np.cos(self.angles), np.sin(self.angles)
         n_maps = len(self.maps)
         self.map_f = np.zeros((n_maps, 4))
-        self.map_i = np.zeros((n_maps, 8), dtype=np.int64)
-        lows, highs, grids, frees, corners = [], [], [], [], []
-        thr_off = grid_off = vert_off = 0
+        self.map_i = np.zeros((n_maps, kernel.N_MAP_I), dtype=np.int64)
+        lows, highs, grids, frees, corners, dists = [], [], [], [], [], []
+        thr_off = grid_off = vert_off = dist_off = 0
         self._samples = []
         for k, occ in enumerate(self.maps):
             low, high, lines = _crossing_thresholds(occ.occupied)
@@ -123,8 +123,14 @@ class TwinWorld:
             rows, cols = occ.shape
             self.map_f[k] = (occ.origin_m[0], occ.origin_m[1], occ.resolution_m, range_cells)
             self.map_i[k] = (rows, cols, lines[0], lines[1], thr_off, grid_off,
-                             math.floor(range_cells) + 2, vert_off)
+                             math.floor(range_cells) + 2, vert_off, dist_off, 0)
             corners.append(wall_mesh_corners(occ.occupied))
+            # The framed grid's wall distance, rows counted up from the bottom (cast's skips).
+            framed = np.pad(occ.occupied, 1, constant_values=True)[::-1]
+            dists.append(kernel.chessboard_distance(np.ascontiguousarray(framed)).ravel())
+            mean_free = dists[-1][~framed.ravel()].mean() if (~framed).any() else 0.0
+            self.map_i[k, kernel.MI_JUMPS] = mean_free >= kernel.JUMP_WHEN_MEAN_DISTANCE
+            dist_off += dists[-1].size
             vert_off += corners[-1].size
             lows.append(low), highs.append(high)
             grids.append(occ.occupied.ravel()), frees.append(~occ.occupied.ravel())
@@ -139,6 +145,7 @@ class TwinWorld:
         self.low, self.high = np.concatenate(lows), np.concatenate(highs)
         self.grid, self.free = np.concatenate(grids), np.concatenate(frees)
         self.corners = np.concatenate(corners)
+        self.wall_distance = np.concatenate(dists)
         self.robot_map = np.zeros(n_robots, dtype=np.int64) if n_maps == 1 else np.arange(n_robots)
         cells = self.map_i[self.robot_map, MI_ROWS] * self.map_i[self.robot_map, MI_COLS]
         self.seen_off = np.concatenate(([0], np.cumsum(cells)[:-1])).astype(np.int64)
@@ -191,7 +198,8 @@ class TwinWorld:
     def _kernel(self, actions, active):
         cfg, spec = self.config, self.robot
         kernel.step_robots(self.states, actions, active, self.robot_map, self.seen_off,
-                           self.map_f, self.map_i, self.low, self.high, self.grid, self.corners, self.free,
+                           self.map_f, self.map_i, self.low, self.high, self.wall_distance, self.grid,
+                           self.corners, self.free,
                            self.seen, self.n_seen, self.angles, self.cos_a, self.sin_a,
                            self.samples, self.motion_params, cfg.wheel_speed_rad_s, self._dt,
                            cfg.substeps, cfg.max_range_m, spec.body_length_m / 2,
@@ -207,7 +215,7 @@ class TwinWorld:
         grazes = np.empty(self.config.n_beams, dtype=np.bool_)
         kernel.cast(float(pose[0]), float(pose[1]), float(pose[2]), self.cos_a, self.sin_a,
                     int(self.robot_map[robot]), self.map_f, self.map_i, self.low, self.high,
-                    ranges, grazes)
+                    self.wall_distance, ranges, grazes)
         return ranges, grazes
 
     def collides_at(self, pose, robot: int = 0) -> bool:

@@ -220,3 +220,19 @@ def test_the_twin_population_splits_its_time_into_parts_and_the_timers_change_no
     plain, _ = ticked(False)
     timed, spent = ticked(True)
     assert plain == timed and spent["updates"] > 0
+
+
+def test_update_flop_count_by_hand_and_the_ceiling_is_the_rate_over_the_update_share():
+    from explore_kit.learn.fast.population_speed import measure_population_speed, update_flop_per_step
+
+    # Q net 4 -> 3 -> 2, batch 10, Eq. 7: forwards 2 x (12 + 6) over next scans, forward and
+    # backward over the scans 18 + 18 + 6 (no input gradient of the first layer): 78 MACs.
+    assert update_flop_per_step((4, 3, 2), 10, "double") == 2 * 10 * 78
+    assert update_flop_per_step((4, 3, 2), 10, "dqn") == 2 * 10 * 60
+    # A forward model 5 -> 2 -> 4 adds 18 + 18 + 8 MACs.
+    assert update_flop_per_step((4, 3, 2), 10, "double", (5, 2, 4)) == 2 * 10 * (78 + 44)
+    speeds = measure_population_speed(k=2, reward="curiosity", seconds=0.2, rounds=1, sim="twin")
+    ceiling = speeds["population_steps_per_s_per_core"] / speeds["split"]["updates"]
+    assert speeds["updates_ceiling_steps_per_s_per_core"] == pytest.approx(ceiling)
+    assert ceiling > speeds["population_steps_per_s_per_core"] and speeds["sgemm_gflop_per_s"] > 0
+    assert speeds["update_gflop_per_s"] == pytest.approx(speeds["update_flop_per_step"] * ceiling / 1e9)

@@ -26,6 +26,11 @@ Keys (figures per second are env steps per second unless said otherwise):
   runs on 2 cores) trained as one population in the twin, updates included, and
   `twin_population_split`: the share of its time in the world, acting, the intrinsic reward,
   storing, the updates and the episode ends (`population_speed.PARTS`).
+- `{population,twin_population}_updates_ceiling_steps_per_s_per_core`: that rate over the
+  updates' share, the most the paper's protocol (one update per env step) allows were the
+  world and everything else free; `*_update_gflop_per_s`: the matrix products' arithmetic
+  at that rate (`population_speed.update_flop_per_step`), beside `sgemm_gflop_per_s_per_core`,
+  this thread's float32 matrix-product rate measured in the same run.
 - `lidar_grid_vs_pybullet`: the grid lidar's scans against pybullet's ray casts on Map-2
   (`lidar_grid.measure_grid_vs_pybullet`).
 - `twin_steps_per_s_per_core`, `twin_vs_pybullet`: the numba twin's env steps per second, K = 64
@@ -99,7 +104,9 @@ def _population(results: dict, notes: dict, name: str, quick: bool, k: int, sim:
                               reward="curiosity", seconds=1.0 if quick else 2.5,
                               rounds=2 if quick else 4, sim=sim)
     key = f"{name}_steps_per_s_per_core"
-    for field in (key, f"{key}_spread", f"{name}_vs_single_run", f"{name}_vs_single_run_spread"):
+    ceiling, gflop = f"{name}_updates_ceiling_steps_per_s_per_core", f"{name}_update_gflop_per_s"
+    for field in (key, f"{key}_spread", f"{name}_vs_single_run", f"{name}_vs_single_run_spread",
+                  ceiling, gflop):
         results[field] = None
     if measured is not None:
         results[key] = measured["population_steps_per_s_per_core"]
@@ -107,6 +114,9 @@ def _population(results: dict, notes: dict, name: str, quick: bool, k: int, sim:
         results[f"{name}_vs_single_run"] = measured["ratio_median"]
         results[f"{name}_vs_single_run_spread"] = _spread_list(measured["ratio_spread"])
         results[f"{name}_split"] = measured["split"]
+        results[ceiling] = measured["updates_ceiling_steps_per_s_per_core"]
+        results[gflop] = measured["update_gflop_per_s"]
+        results["sgemm_gflop_per_s_per_core"] = measured["sgemm_gflop_per_s"]
         results[name] = measured
     if why:
         notes[key] = why

@@ -31,6 +31,42 @@ PARTS = ("world", "act", "intrinsic", "store", "updates", "episode_ends")
 """The parts of a population tick that `time_parts` measures, in the order a tick runs them."""
 
 
+def _macs(sizes) -> int:
+    """Multiply-adds of one input through an MLP of layer `sizes` (weights only)."""
+    return sum(a * b for a, b in zip(sizes[:-1], sizes[1:]))
+
+
+def update_flop_per_step(q_sizes, batch_size: int, target: str = "double",
+                         fm_sizes=None) -> int:
+    """Floating-point operations [flop] of the matrix products in one run's update of one env
+    step (2 per multiply-add): the TD target's forward passes over the batch's next scans
+    (online and target nets for Eq. 7, the target net alone for Eq. 6), the online net's
+    forward and backward passes over the scans (weight gradients of every layer, input
+    gradients of all but the first), and the same two for the forward model if there is one.
+    Biases, activations and Adam are left out: a lower bound on the update's arithmetic."""
+    def forward_backward(sizes):
+        return _macs(sizes) + _macs(sizes) + _macs(sizes[1:])
+
+    macs = (2 if target == "double" else 1) * _macs(q_sizes) + forward_backward(q_sizes)
+    if fm_sizes is not None:
+        macs += forward_backward(fm_sizes)
+    return 2 * batch_size * macs
+
+
+def sgemm_gflop_per_s(n: int = 256, seconds: float = 0.5) -> float:
+    """This thread's float32 matrix-product rate [Gflop/s] on n x n matrices (torch.mm, the
+    BLAS the updates call): what one core's arithmetic allows, beside what the updates reach."""
+    import torch
+
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    torch.mm(a, b)
+    count, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        torch.mm(a, b)
+        count += 1
+    return 2 * n ** 3 * count / (time.perf_counter() - start) / 1e9
+
+
 class _SingleRun:
     """One run stepped as train() steps it (learner.Learner: an update per env step), for timing."""
 
@@ -118,6 +154,13 @@ def measure_population_speed(k: int = 6, reward: str = "curiosity", seconds: flo
     disturbs less), the median ratio A/B of paired rounds with its spread (min, max), every
     round's speeds, and "split": the share of the population rounds' time in each part of
     `PARTS` (fractions summing to at most 1; the rest is the tick's own bookkeeping).
+
+    Beside them: "updates_ceiling_steps_per_s_per_core", the rate were everything but the
+    updates free (the population's rate over the updates' share: what the paper's protocol,
+    one update per env step, allows on this core however fast the world);
+    "update_flop_per_step" (`update_flop_per_step`), "update_gflop_per_s" (that arithmetic at
+    the ceiling's rate) and "sgemm_gflop_per_s" (`sgemm_gflop_per_s`, measured after the
+    rounds).
     """
     config = paper()
     config = replace(config, env=replace(config.env, sim=sim))
@@ -126,6 +169,7 @@ def measure_population_speed(k: int = 6, reward: str = "curiosity", seconds: flo
                              for seed in range(k)])
     single = _SingleRun(config, map, reward, 100)
     env_alone = _EnvAlone(config, map, 200)
+    population_members = list(population.members)
     try:
         warm = config.agent.batch_size + 20
         for _ in range(warm):  # fill a batch, then a few updates
@@ -147,7 +191,17 @@ def measure_population_speed(k: int = 6, reward: str = "curiosity", seconds: flo
     cpu = lambda rounds_: [s / c for s, _, c in rounds_]
     ratios = [a / b for a, b in zip(wall(a_rounds), wall(b_rounds))]
     population_wall = sum(w for _, w, _ in a_rounds)
-    return {"population_steps_per_s_per_core": statistics.median(wall(a_rounds)),
+    rate = statistics.median(wall(a_rounds))
+    update_share = spent["updates"] / population_wall
+    agent = population_members[0].run.agent
+    curiosity = population_members[0].run.curiosity
+    flop = update_flop_per_step(agent.online.layers.sizes, config.agent.batch_size,
+                                config.agent.target,
+                                getattr(getattr(curiosity, "model", None), "sizes", None))
+    ceiling = rate / update_share if update_share > 0 else float("inf")
+    return {"updates_ceiling_steps_per_s_per_core": ceiling, "update_flop_per_step": flop,
+            "update_gflop_per_s": flop * ceiling / 1e9, "sgemm_gflop_per_s": sgemm_gflop_per_s(),
+            "population_steps_per_s_per_core": statistics.median(wall(a_rounds)),
             "single_run_steps_per_s": statistics.median(wall(b_rounds)),
             "population_steps_per_cpu_s": statistics.median(cpu(a_rounds)),
             "single_run_steps_per_cpu_s": statistics.median(cpu(b_rounds)),

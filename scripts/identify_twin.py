@@ -5,18 +5,25 @@ the frontier baseline on real/depot; seeded), fits motion.substep's parameters t
 rollouts of all three, then prints the parameter vector (for world.IDENTIFIED_MOTION) and
 the one-step, 20-step and longer-horizon errors of the fit, per policy, on a second,
 held-out recording of each, and the error along one whole episode of each. About two minutes on one core.
+
+`--floor FILE` instead measures, per policy, the floor under any planar twin's one-step error
+(identify.hidden_state_spread: pybullet's next pose when what a planar state leaves out is
+drawn from other states) and writes it as JSON with the command and commit (results/twin_floor.json).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 
 import numpy as np
 
 from explore_kit.config import EnvConfig
+from explore_kit.store.manifest import git_commit
 from explore_kit.world.twin.identify import (RandomRule, ReflexRule, episode_errors, fit_motion,
-                                             horizon_errors, one_step_errors, record_transitions,
-                                             summary)
+                                             hidden_state_spread, horizon_errors, one_step_errors,
+                                             record_transitions, summary)
 from explore_kit.world.twin.world import IDENTIFIED_MOTION
 
 
@@ -30,8 +37,11 @@ def policies(config):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-fit", action="store_true", help="only measure IDENTIFIED_MOTION")
+    parser.add_argument("--floor", metavar="FILE", help="measure the planar floor, write it as JSON")
     args = parser.parse_args()
     config = EnvConfig()
+    if args.floor:
+        return write_floor(config, args.floor)
     train, test = {}, {}
     for name, (policy, map_name, episodes) in policies(config).items():
         train[name] = record_transitions(policy, map_name, episodes, seed=1)
@@ -56,6 +66,20 @@ def main() -> None:
         marks = ", ".join(f"{k + 1}: {pos[k] * 100:.1f} cm {np.degrees(head[k]):.1f} deg"
                           for k in range(49, len(pos), 50))
         print(f"  episode {longest} ({len(pos)} steps from step 12; contact steps included):", marks)
+
+
+def write_floor(config, path: str) -> None:
+    """hidden_state_spread of each policy (600 states, 8 draws each), its summary to `path`."""
+    commit, dirty = git_commit()
+    floor = {"command": "python scripts/identify_twin.py " + " ".join(sys.argv[1:]),
+             "commit": commit, "uncommitted_changes": dirty, "policies": {}}
+    for name, (policy, map_name, episodes) in policies(config).items():
+        spread = hidden_state_spread(policy, map_name, episodes=max(episodes, 3))
+        floor["policies"][name] = {"map": map_name, **summary(spread["pos_m"], spread["heading_rad"]),
+                                   "procedure_m": spread["procedure_m"]}
+        print(name, "planar floor, one step:", floor["policies"][name])
+    with open(path, "w") as out:
+        json.dump(floor, out, indent=1)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,9 @@
 state before and after (pose, velocities, wheel speeds, and the parts the twin leaves out:
 height, roll, pitch and their rates); `one_step_errors` and `horizon_errors` put the twin in
 pybullet's state and compare the poses; `fit_motion` fits motion.substep's parameters to
-rollouts (scripts/identify_twin.py runs it all).
+rollouts (scripts/identify_twin.py runs it all). `hidden_state_spread` measures how far
+pybullet's next pose depends on what a planar state leaves out: the floor under any planar
+twin's one-step error.
 """
 
 from __future__ import annotations
@@ -211,3 +213,72 @@ def episode_errors(data: dict, params, episode: int, config=None):
     truth = data["s2"][idx, :3]
     return (np.hypot(pred[:, 0] - truth[:, 0], pred[:, 1] - truth[:, 1]),
             np.abs(_wrap(pred[:, 2] - truth[:, 2])))
+
+
+def _put_hidden(world, planar, hidden) -> None:
+    """Set the robot to `planar`'s x, y, heading, velocities (STATE_COLUMNS 0-5) with
+    `hidden`'s height, roll, pitch, vertical speed and roll and pitch rates (columns 8-13,
+    the rates turned by the heading difference), the wheels as they are."""
+    x, y, yaw, vx, vy, om = planar[:6]
+    z, roll, pitch, vz, wx, wy = hidden[8:14]
+    turn = yaw - hidden[2]
+    c, s = math.cos(turn), math.sin(turn)
+    cid, body = world.client, world.robot_id
+    p.resetBasePositionAndOrientation(body, [x, y, z], p.getQuaternionFromEuler([roll, pitch, yaw]),
+                                      physicsClientId=cid)
+    p.resetBaseVelocity(body, [vx, vy, vz], [c * wx - s * wy, s * wx + c * wy, om], physicsClientId=cid)
+
+
+def hidden_state_spread(policy, map_name: str = "map1", episodes: int = 25, seed: int = 500,
+                        draws: int = 8, max_samples: int = 600, max_steps: int = 400) -> dict:
+    """How much of pybullet's one-step motion a planar state cannot know.
+
+    From each settled state of `episodes` episodes of `policy` (pybullet's whole state saved),
+    the step under the same action is taken again `draws` times, each with the planar state
+    (pose, velocities, wheel speeds) kept and the rest (height, roll, pitch, their rates) put
+    to that of another recorded state, drawn at random. The mean of those next poses is a
+    planar model's best guess when the rest is unknown (drawn from all recorded states, not
+    from those that share the planar state: an estimate of the floor, not a proof); its error
+    against pybullet's own next pose is what no planar twin can remove at that state.
+    Returns {"pos_m", "heading_rad"} (n,) and "procedure_m": the largest position change
+    [m] of the same step retaken with the state put back to its own values (0: putting a
+    state back changes nothing)."""
+    config = EnvConfig(random_start=True, max_steps=max_steps)
+    env = ExploreEnv(map_name, config)
+    world, cid = env.world, env.world.client
+    rng = np.random.default_rng(seed)
+    saved, states = [], []
+    try:
+        for ep in range(episodes):
+            obs, info = env.reset(seed=seed + ep)
+            policy.reset(seed + ep)
+            for t in range(max_steps):
+                action = policy.act(obs, info["pose"])
+                if t >= SETTLE_STEPS:
+                    state = pybullet_state(world)
+                    saved.append((p.saveState(physicsClientId=cid), state, action))
+                    states.append(state)
+                obs, _, terminated, truncated, info = env.step(action)
+                if terminated or truncated or info["collided"]:
+                    break
+
+        def next_pose(state_id, planar, action, hidden):
+            p.restoreState(state_id, physicsClientId=cid)
+            if hidden is not None:
+                _put_hidden(world, planar, hidden)
+            world.step(action)
+            return np.array(world.pose())
+
+        pos, heading, procedure = [], [], 0.0
+        for state_id, planar, action in saved[:max_samples]:
+            truth = next_pose(state_id, planar, action, None)
+            again = next_pose(state_id, planar, action, planar)
+            procedure = max(procedure, float(np.hypot(*(again[:2] - truth[:2]))))
+            guesses = np.array([next_pose(state_id, planar, action, states[j])
+                                for j in rng.integers(len(states), size=draws)])
+            mean_heading = math.atan2(np.sin(guesses[:, 2]).mean(), np.cos(guesses[:, 2]).mean())
+            pos.append(float(np.hypot(*(guesses[:, :2].mean(0) - truth[:2]))))
+            heading.append(abs(float(_wrap(truth[2] - mean_heading))))
+    finally:
+        env.close()
+    return {"pos_m": np.array(pos), "heading_rad": np.array(heading), "procedure_m": procedure}

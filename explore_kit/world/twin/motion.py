@@ -29,6 +29,13 @@ mass, not the wheels, at z = 0, so the robot first rises out of the floor over a
 steps; the twin starts on the floor), load transfer onto the wheels when accelerating,
 the wheels' own inertia, and every force of a wall: at a contact the twin reports the
 collision and keeps moving, pybullet pushes the robot back (the episode ends there anyway).
+
+How much those left-out parts weigh (identify.hidden_state_spread, results/twin_floor.json):
+pybullet's next pose, retaken with the planar state kept and height, roll, pitch and their
+rates drawn from other states, moves around its mean by a median 0.69 mm and 0.14 deg (95th
+percentile 2.2 mm, 0.53 deg) under random actions, 0.32 mm and 0.04 deg under the reflex.
+No planar twin can be expected below that, and the issue's one-step median of 0.1 deg lies
+under it for random actions.
 """
 
 from __future__ import annotations

@@ -9,8 +9,8 @@ reflex: 0.58 mm, 0.045 deg, 2.5 mm, 0.31 deg; frontier: 0.62 mm, 0.053 deg, 2.8 
 0.54 deg. After 20 steps, median: random 31 mm and 4.7 deg (target 2 cm, 2 deg: not
 reached), reflex 8 mm and 0.7 deg, frontier 10 mm and 0.9 deg. The bounds below are those
 figures with a margin for the smaller samples here. The floor under any planar twin
-(identify.hidden_state_spread, results/twin_floor.json), random: median 0.69 mm and 0.14 deg,
-95th percentile 2.2 mm and 0.53 deg; reflex 0.32 mm, 0.04 deg, 1.2 mm, 0.21 deg.
+(identify.hidden_state_spread, results/twin_floor.json), random: median 0.67 mm and 0.15 deg,
+95th percentile 2.3 mm and 0.53 deg; reflex 0.32 mm, 0.04 deg, 1.1 mm, 0.23 deg.
 """
 
 import math
@@ -265,7 +265,7 @@ def test_the_planar_floor_puts_states_back_exactly_and_is_not_zero_for_random_ac
     """identify.hidden_state_spread: retaking a step from a saved state put back to its own
     values changes nothing (so the spread it measures is pybullet's, not the procedure's), and
     with random actions the part of the state a planar twin leaves out moves the next pose
-    (measured, 600 states: median 0.69 mm and 0.14 deg, 95th percentile 2.2 mm and 0.53 deg;
+    (measured, 600 states: median 0.67 mm and 0.15 deg, 95th percentile 2.3 mm and 0.53 deg;
     results/twin_floor.json)."""
     from explore_kit.world.twin.identify import hidden_state_spread
 

@@ -32,8 +32,8 @@ collision and keeps moving, pybullet pushes the robot back (the episode ends the
 
 How much those left-out parts weigh (identify.hidden_state_spread, results/twin_floor.json):
 pybullet's next pose, retaken with the planar state kept and height, roll, pitch and their
-rates drawn from other states, moves around its mean by a median 0.69 mm and 0.14 deg (95th
-percentile 2.2 mm, 0.53 deg) under random actions, 0.32 mm and 0.04 deg under the reflex.
+rates drawn from other states, moves around its mean by a median 0.67 mm and 0.15 deg (95th
+percentile 2.3 mm, 0.53 deg) under random actions, 0.32 mm and 0.04 deg under the reflex.
 No planar twin can be expected below that, and the issue's one-step median of 0.1 deg lies
 under it for random actions.
 """

@@ -21,9 +21,12 @@ fixed starts): the kit's explorer stops exploring early on corridors of 1.0-1.25
 `plan_to_frontier` counts a goal's cluster (min_cluster=6) only over frontier cells with
 goal_room_m=0.45 m of room: across such a corridor only 1-3 cells have that room, so every
 frontier there is "too small" (stop reason "roomy_part_of_cluster_small" in 39 of 50 base
-episodes on the layouts). Variant "whole" (cluster counted on all frontier cells) lifts
+episodes on the layouts). Variant "whole" (cluster counted on all frontier cells) lifted
 narrow_office 8.0 -> 23.2 m2, long_corridor 19.0 -> 30.9, dead_ends 62.9 -> 69.6, office_doors
-50.5 -> 53.4, and Map-2 36.8 -> 37.9 (but 2 collisions against 0). See the report for tables.
+50.5 -> 53.4, and Map-2 36.8 -> 37.9 (but 2 collisions against 0); it is now the kit's
+(frontier.plan_to_frontier), so "base" below is the fixed explorer and the variants are
+further candidates on top of it. results/frontier_generated.md measures the fix on generated
+held-out maps.
 
 Prints a table (mean explored m2 [min, max], collisions, and the stop reasons) per layout,
 policy and variant; --json writes the rows.
@@ -198,45 +201,11 @@ class _FP(Footprint):
         return self.plan_radius_m
 
 
-def plan_to_frontier_whole(grid, start_xy, footprint, margin_m=0.04, penalty=3.0, min_cluster=6,
-                           min_goal_m=0.3, goal_room_m=0.45, banned=(), cluster_on="roomy"):
-    """`frontier.plan_to_frontier` with one knob: `cluster_on="all"` counts a goal's cluster
-    on all frontier cells, not only on those with `goal_room_m` of room (the kit: "roomy").
-    In a corridor narrower than about 2 * goal_room_m + 0.3 m the roomy cells of the frontier
-    across it are only 1-3 cells, so the kit's cluster test (>= 6) rejects every one."""
-    res = grid.resolution_m
-    start = tuple(int(v) for v in grid.cell_of(*start_xy))
-    cost, room = F.path_costs(grid, start, footprint, margin_m, penalty)
-    all_front = F.frontier_cells(grid.state)
-    frontier = all_front & (room >= goal_room_m)
-    counted = all_front if cluster_on == "all" else frontier
-    small = np.zeros_like(frontier)
-    banned_cells = [grid.cell_of(x, y) for x, y in banned]
-    ban_r, min_goal_cells = 0.5 / res, min_goal_m / res
-
-    def is_goal(r, c):
-        if not frontier[r, c] or small[r, c]:
-            return False
-        if math.hypot(r - start[0], c - start[1]) < min_goal_cells:
-            return False
-        if any(math.hypot(r - br, c - bc) < ban_r for br, bc in banned_cells):
-            return False
-        size, cells = F.cluster_size(counted, r, c, min_cluster)
-        if size < min_cluster:
-            for cell in cells:
-                small[cell] = True
-            return False
-        return True
-
-    return F.to_plan(grid, F.nearest_goal_path(cost, start, is_goal))
-
-
 class Instrumented(FrontierPolicy):
     """FrontierPolicy, with counters; the knobs are candidate fixes (defaults: the kit's)."""
 
     def __init__(self, config=None, plan_radius_m=None, goal_room_m=0.45, min_cluster=6,
-                 reachable_goal=False, unban=False, patience=40, safe="kit", penalty=3.0,
-                 cluster_on="roomy", **kw):
+                 reachable_goal=False, unban=False, patience=40, safe="kit", penalty=3.0, **kw):
         super().__init__(config, patience=patience, **kw)
         fp = self.footprint
         self.plan_fp = fp if plan_radius_m is None else _FP(
@@ -245,7 +214,6 @@ class Instrumented(FrontierPolicy):
         self.goal_room_m, self.min_cluster = goal_room_m, min_cluster
         self.reachable_goal, self.unban, self.safe_mode = reachable_goal, unban, safe
         self.penalty = penalty
-        self.cluster_on = cluster_on
 
     def reset(self, seed):
         super().reset(seed)
@@ -272,9 +240,9 @@ class Instrumented(FrontierPolicy):
         return due
 
     def _plan_frontier(self, centre):
-        return plan_to_frontier_whole(self.grid, centre, self.plan_fp, penalty=self.penalty,
-                                      min_cluster=self.min_cluster, goal_room_m=self.goal_room_m,
-                                      banned=self.banned, cluster_on=self.cluster_on)
+        return F.plan_to_frontier(self.grid, centre, self.plan_fp, penalty=self.penalty,
+                                  min_cluster=self.min_cluster, goal_room_m=self.goal_room_m,
+                                  banned=self.banned)
 
     def _replan(self, centre):
         self.since_plan, self.turning = 0, None
@@ -400,20 +368,19 @@ Instrumented._safe_sticky = _safe_sticky
 
 
 VARIANTS = {
-    # the kit's FrontierPolicy, unchanged (instrumented only)
+    # the kit's FrontierPolicy, unchanged (instrumented only); its cluster counts all frontier
+    # cells since the fix this script found (variant "whole", before it landed)
     "base": {},
-    # candidate 1: count a goal's frontier cluster on all frontier cells (not only the roomy ones)
-    "whole": {"cluster_on": "all"},
-    # 1 + goal cells need only the planner's clearance (0.33 m), not 0.45 m
-    "whole33": {"cluster_on": "all", "goal_room_m": 0.33},
-    # 1 + 0.33 + planner clearance 0.24 m (passages of ~0.5 m open): collides in narrow places
-    "whole33b24": {"cluster_on": "all", "goal_room_m": 0.33, "plan_radius_m": 0.20},
-    # 1 + planner clearance 0.28 m (on a 0.1 m grid the same levels pass as with 0.33)
-    "whole_b28": {"cluster_on": "all", "plan_radius_m": 0.24},
-    # whole_b28 + a veto that keeps its turn direction across a vetoed FORWARD (no effect)
-    "whole_b28_sticky": {"cluster_on": "all", "plan_radius_m": 0.24, "safe": "sticky"},
-    # whole_b28 + veto margin 0.06 m (worse on Map-2: 4 collisions)
-    "whole_b28_m06": {"cluster_on": "all", "plan_radius_m": 0.24, "margin_m": 0.06},
+    # goal cells need only the planner's clearance (0.33 m), not 0.45 m
+    "room33": {"goal_room_m": 0.33},
+    # 0.33 + planner clearance 0.24 m (passages of ~0.5 m open): collides in narrow places
+    "room33b24": {"goal_room_m": 0.33, "plan_radius_m": 0.20},
+    # planner clearance 0.28 m (on a 0.1 m grid the same levels pass as with 0.33)
+    "b28": {"plan_radius_m": 0.24},
+    # b28 + a veto that keeps its turn direction across a vetoed FORWARD (no effect)
+    "b28_sticky": {"plan_radius_m": 0.24, "safe": "sticky"},
+    # b28 + veto margin 0.06 m (worse on Map-2: 4 collisions)
+    "b28_m06": {"plan_radius_m": 0.24, "margin_m": 0.06},
 }
 
 

@@ -273,3 +273,23 @@ def test_frontier_is_deterministic_for_the_same_start():
     env.close()
     assert first[0] == second[0] and first[1] == pytest.approx(second[1])
     assert len(set(first[0])) > 1  # it did more than one thing
+
+
+def test_a_frontier_across_a_corridor_is_a_goal_though_few_of_its_cells_have_room_to_turn():
+    """A corridor 1.1 m wide ending in the unknown: only its middle cells have 0.45 m of room,
+    too few for a cluster of 6, but the frontier across it has 11 cells. The cluster counts
+    them all, so the explorer goes on down the corridor (it used to stop there)."""
+    config, fp = EnvConfig(), Footprint.from_urdf()
+    grid = ExplorationGrid(config, resolution_m=0.1)
+    state = np.full((40, 60), OCCUPIED, dtype=np.int8)
+    state[5:35, 5:30] = FREE        # a room 3 x 2.5 m
+    state[14:25, 30:55] = FREE      # a corridor 1.1 m wide to the right
+    state[14:25, 55:59] = UNKNOWN   # ... whose end nobody has seen
+    grid.state, grid.origin_m = state, (0.0, 0.0)
+    start = tuple(grid.centre_of(20, 15))
+    frontier = frontier_cells(grid.state)
+    assert frontier[14:25, 54].all() and frontier.sum() == 11
+    room = clearance_m(grid.state == OCCUPIED, 0.1, 1.0)
+    assert 1 <= (room[14:25, 54] >= 0.45).sum() < 6  # the roomy part alone is "too small"
+    plan = plan_to_frontier(grid, start, fp)
+    assert plan is not None and grid.cell_of(*plan.path_m[-1])[1] == 54

@@ -202,13 +202,19 @@ def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
 
     The path runs on the cells of `path_costs`. A goal is a frontier cell with at least
     `goal_room_m` [m] of room (the robot turns there to look into the unknown), in a cluster
-    of at least `min_cluster` cells, at least `min_goal_m` [m] from the start, and not
-    within 0.5 m of a `banned` world point. None if no such frontier can be reached.
+    of at least `min_cluster` frontier cells, at least `min_goal_m` [m] from the start, and
+    not within 0.5 m of a `banned` world point. None if no such frontier can be reached.
+
+    The cluster is counted over all frontier cells, roomy or not: across a corridor 1.0 to
+    1.25 m wide only 1 to 3 cells have `goal_room_m` of room, so a cluster of roomy cells
+    alone is always "too small" there and the explorer used to stop at the first such
+    corridor (scripts/diagnose_frontier.py).
     """
     res = grid.resolution_m
     start = tuple(int(v) for v in grid.cell_of(*start_xy))
     cost, room = path_costs(grid, start, footprint, margin_m, penalty)
-    frontier = frontier_cells(grid.state) & (room >= goal_room_m)
+    every_frontier = frontier_cells(grid.state)
+    frontier = every_frontier & (room >= goal_room_m)
     small = np.zeros_like(frontier)
     banned_cells = [grid.cell_of(x, y) for x, y in banned]
     ban_r, min_goal_cells = 0.5 / res, min_goal_m / res
@@ -220,7 +226,7 @@ def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
             return False
         if any(math.hypot(r - br, c - bc) < ban_r for br, bc in banned_cells):
             return False
-        size, cells = cluster_size(frontier, r, c, min_cluster)
+        size, cells = cluster_size(every_frontier, r, c, min_cluster)
         if size < min_cluster:
             for cell in cells:
                 small[cell] = True

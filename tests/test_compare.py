@@ -95,3 +95,9 @@ def test_a_policy_of_another_size_and_a_foreign_start_set_are_refused(tmp_path):
     (tmp_path / "m.starts.csv").write_text(resolve_map_path("map2").with_name("map2.starts.csv").read_text())
     with pytest.raises(ValueError, match="made for another map"):
         compare(["spin"], [str(tmp_path / "m.yaml")], episodes=2, config=SHORT, jobs=1, progress=False)
+
+
+def test_a_verdict_the_interval_alone_decides_can_be_undone_by_holm_over_the_map():
+    row = {"a": "x", "b": "y", "diff_m2": 1.0, "diff_ci_low": 0.2, "diff_ci_high": 2.0,
+           "decided_alone": True, "decided": False}
+    assert verdict(row) == "not decided after Holm"

@@ -183,3 +183,24 @@ def test_two_way_interval_holds_seed_spread_and_reduces_to_starts_for_one_run():
     assert diff == 0.0 and lo < 0 < hi
     with pytest.raises(ValueError, match="same starts"):
         two_way_difference_ci(scores, scores[:, :10])
+
+
+def test_holm_adjusted_p_values_by_hand_and_the_family_wise_error_it_keeps():
+    # Sorted 0.005, 0.01, 0.03, 0.04: times 4, 3, 2, 1 -> 0.02, 0.03, 0.06, 0.04 -> running max.
+    assert np.allclose(iv.holm_adjusted([0.01, 0.04, 0.03, 0.005]), [0.03, 0.06, 0.06, 0.02])
+    assert np.allclose(iv.holm_adjusted([0.9, 0.8]), [1.0, 1.0])
+    # 26 comparisons of pure noise, 400 times: the chance of any p <= 0.05 unadjusted is about
+    # 1 - 0.95**26 = 74 %, after Holm about 5 % at most.
+    rng = np.random.default_rng(0)
+    p = rng.uniform(size=(400, 26))
+    assert (p <= 0.05).any(axis=1).mean() > 0.6
+    assert np.mean([(iv.holm_adjusted(row) <= 0.05).any() for row in p]) <= 0.08
+
+
+def test_bootstrap_p_value_follows_the_draws_standard_error():
+    draws = np.random.default_rng(1).normal(2.0, 1.0, 20000)
+    assert iv.bootstrap_p_value(2.0, draws) == pytest.approx(0.0455, abs=0.002)  # z = 2
+    assert iv.bootstrap_p_value(0.0, draws) == pytest.approx(1.0)
+    a = np.random.default_rng(2).normal(10, 2, (3, 40))
+    diff, low, high, p = iv.two_way_difference_test(a + 1.0, a)
+    assert (diff, low, high) == iv.two_way_difference_ci(a + 1.0, a) and p < 1e-4

@@ -9,8 +9,9 @@ For a group of runs the interval resamples both the training seeds and the start
 (`intervals.two_way_mean_ci`), and the interquartile mean (IQM) of the per-seed means gets a
 stratified-bootstrap interval, as rliable reports it. Every learned policy is compared with
 every other policy: the difference of mean explored area, paired by start pose, with its
-interval, and "decided" only when that interval excludes 0; between two groups of runs also
-the probability of improvement over seeds. Beside every figure stands the map's bound:
+interval, and "decided" only when that interval excludes 0 and, over the map's whole table of
+comparisons, Holm's correction keeps the chance of any false verdict at 5 %; between two groups
+of runs also the probability of improvement over seeds. Beside every figure stands the map's bound:
 the area a robot of this size could see from the reachable free space (`reachable.py`).
 
 The report's tables are written by `write_tables`; its figures by
@@ -29,8 +30,9 @@ from tqdm.auto import tqdm
 
 from explore_kit.config import EnvConfig, default_jobs
 from explore_kit.evaluate.baselines import BASELINES, make_baseline
-from explore_kit.evaluate.intervals import (decided, iqm, probability_of_improvement, stratified_bootstrap_ci,
-                                            two_way_difference_ci, two_way_mean_ci)
+from explore_kit.evaluate.intervals import (decided, holm_adjusted, iqm, probability_of_improvement,
+                                            stratified_bootstrap_ci, two_way_difference_test,
+                                            two_way_mean_ci)
 from explore_kit.evaluate.protocol import run_on_starts
 from explore_kit.learn.policies import load_q_policy
 from explore_kit.learn.runtime import set_torch_for_small_nets
@@ -226,8 +228,16 @@ def summary_row(label: str, map_name, outcome: Outcome, bound: dict) -> dict:
     return row
 
 
+FAMILY_ALPHA = 0.05
+"""The family-wise error rate [0, 1] of each map's table of comparisons (Holm-Bonferroni)."""
+
+
 def comparisons(outcomes: dict, policies: list[PolicySpec], map_name) -> list[dict]:
-    """Each learned policy against every other policy on one map (see the module docstring)."""
+    """Each learned policy against every other policy on one map (see the module docstring).
+
+    A comparison is decided when its 95 % interval excludes 0 and its Holm-adjusted p-value
+    over the map's whole table is at most FAMILY_ALPHA ("decided_alone": the interval alone,
+    as if it were the only comparison made)."""
     rows = []
     for i, first in enumerate(policies):
         for second in policies[i + 1:]:
@@ -235,20 +245,25 @@ def comparisons(outcomes: dict, policies: list[PolicySpec], map_name) -> list[di
                 continue  # two baselines: not the question
             a, b = (first, second) if first.learned else (second, first)
             x, y = outcomes[(a.label, map_name)].explored_m2, outcomes[(b.label, map_name)].explored_m2
-            diff, low, high = two_way_difference_ci(x, y)
+            diff, low, high, p = two_way_difference_test(x, y)
             row = {"map": str(map_name), "a": a.label, "b": b.label, "diff_m2": diff,
-                   "diff_ci_low": low, "diff_ci_high": high, "decided": decided(low, high)}
+                   "diff_ci_low": low, "diff_ci_high": high, "p_value": p,
+                   "decided_alone": decided(low, high)}
             if x.shape[0] > 1 or y.shape[0] > 1:
                 poi, plo, phi = probability_of_improvement(x.mean(axis=1), y.mean(axis=1))
                 row.update(poi=poi, poi_ci_low=plo, poi_ci_high=phi)
             rows.append(row)
+    for row, p_holm in zip(rows, holm_adjusted([r["p_value"] for r in rows])):
+        row["p_holm"] = float(p_holm)
+        row["decided"] = bool(row["decided_alone"] and p_holm <= FAMILY_ALPHA)
     return rows
 
 
 def verdict(row: dict) -> str:
-    """'a explores more', 'b explores more' or 'not decided', from a comparison row."""
+    """'a explores more', 'b explores more' or 'not decided' (with "after Holm" when the
+    interval alone would decide), from a comparison row."""
     if not row["decided"]:
-        return "not decided"
+        return "not decided after Holm" if row.get("decided_alone") else "not decided"
     return f"{row['a'] if row['diff_m2'] > 0 else row['b']} explores more"
 
 
@@ -290,13 +305,16 @@ def markdown(result: dict) -> str:
                 f"{r['steps_mean']:.0f} |")
         pairs = [c for c in result["comparisons"] if c["map"] == m]
         if pairs:
-            lines += ["", "| comparison | difference m² [95 % CI] | P(a > b) over seeds [95 % CI] | verdict |",
-                      "|---|---|---|---|"]
+            lines += ["", f"Verdicts: decided when the interval excludes 0 and the Holm-adjusted p-value "
+                      f"over this map's {len(pairs)} comparisons is at most {FAMILY_ALPHA} (family-wise).",
+                      "", "| comparison | difference m² [95 % CI] | P(a > b) over seeds [95 % CI] "
+                      "| p (Holm) | verdict |", "|---|---|---|---|---|"]
             for c in pairs:
                 poi = (f"{c['poi']:.2f} [{c['poi_ci_low']:.2f}, {c['poi_ci_high']:.2f}]"
                        if "poi" in c else "–")
+                p_holm = f"{c['p_holm']:.3f}" if "p_holm" in c else "–"
                 lines.append(f"| {c['a']} − {c['b']} | {c['diff_m2']:+.1f} [{c['diff_ci_low']:+.1f}, "
-                             f"{c['diff_ci_high']:+.1f}] | {poi} | {verdict(c)} |")
+                             f"{c['diff_ci_high']:+.1f}] | {poi} | {p_holm} | {verdict(c)} |")
         lines.append("")
     return "\n".join(lines)
 

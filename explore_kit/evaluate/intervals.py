@@ -13,6 +13,8 @@ probability of improvement P(X > Y). This module does the same with numpy alone:
   interval of its `StratifiedIndependentBootstrap`;
 - `difference_ci`: a paired or unpaired difference of means, and `decided`: does an
   interval exclude 0?
+- `two_way_difference_test`, `bootstrap_p_value` and `holm_adjusted`: a p-value per
+  comparison, and Holm's correction over a table of them (family-wise error control).
 
 In the kit a "task" is a map and a "run" is an episode of the fixed start set (or a training
 seed); scores are explored areas [m²], so every interval is in m² too.
@@ -26,6 +28,7 @@ keep the kit's dependencies as they are.
 
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -259,6 +262,16 @@ def two_way_mean_ci(scores, confidence: float = 0.95, reps: int = 2000, seed: in
     return float(array.mean()), float(low), float(high)
 
 
+def _two_way_difference_draws(a, b, reps: int, seed: int):
+    """(mean(a) - mean(b), the `reps` bootstrap draws of that difference): starts resampled
+    once for both sides, the runs of each side independently."""
+    a, b = _paired(a, b, ("a", "b"), "starts")
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, a.shape[1], size=(reps, a.shape[1]))
+    diffs = _two_way_means(a, picks, rng) - _two_way_means(b, picks, rng)
+    return float(a.mean() - b.mean()), diffs
+
+
 def two_way_difference_ci(a, b, confidence: float = 0.95, reps: int = 2000, seed: int = 0):
     """(mean(a) - mean(b), low, high) for two (runs, starts) arrays on the same starts.
 
@@ -266,9 +279,43 @@ def two_way_difference_ci(a, b, confidence: float = 0.95, reps: int = 2000, seed
     the runs of each side independently (different training seeds). Use it for a learned
     policy against another (10 seeds each) or against a baseline (one run).
     """
-    a, b = _paired(a, b, ("a", "b"), "starts")
-    rng = np.random.default_rng(seed)
-    picks = rng.integers(0, a.shape[1], size=(reps, a.shape[1]))
-    diffs = _two_way_means(a, picks, rng) - _two_way_means(b, picks, rng)
-    low, high = percentile_interval(diffs, confidence)
-    return float(a.mean() - b.mean()), float(low), float(high)
+    diff, draws = _two_way_difference_draws(a, b, reps, seed)
+    low, high = percentile_interval(draws, confidence)
+    return diff, float(low), float(high)
+
+
+def two_way_difference_test(a, b, confidence: float = 0.95, reps: int = 2000, seed: int = 0):
+    """(difference, low, high, p): `two_way_difference_ci` (the same draws) and the two-sided
+    p-value of "no difference" from the draws' standard error (`bootstrap_p_value`), which a
+    family of comparisons can share out (`holm_adjusted`)."""
+    diff, draws = _two_way_difference_draws(a, b, reps, seed)
+    low, high = percentile_interval(draws, confidence)
+    return diff, float(low), float(high), bootstrap_p_value(diff, draws)
+
+
+# --- many comparisons at once ---------------------------------------------------------------------
+
+
+def bootstrap_p_value(estimate: float, draws) -> float:
+    """Two-sided p-value [0, 1] of "the true difference is 0" for an `estimate` whose
+    bootstrap draws are `draws`: 2 P(Z > |estimate| / sd(draws)) for a standard normal Z (the
+    bootstrap's standard error in a z-test). Smooth, so that it can be compared with levels
+    far below 1 / len(draws), as a Holm correction over 26 comparisons needs (0.05 / 26)."""
+    sd = float(np.std(np.asarray(draws, dtype=np.float64), ddof=1))
+    if sd == 0.0:
+        return 1.0 if estimate == 0.0 else 0.0
+    return float(math.erfc(abs(estimate) / sd / math.sqrt(2.0)))
+
+
+def holm_adjusted(p_values) -> np.ndarray:
+    """Holm-Bonferroni adjusted p-values (Holm 1979), in the order given: sorted ascending,
+    the k-th of m becomes max over j <= k of min(1, (m - j + 1) p_(j)). Deciding where the
+    adjusted p-value is at most alpha keeps the chance of any false decision in the whole
+    family at most alpha (family-wise error control), whatever the comparisons' dependence."""
+    p = np.asarray(p_values, dtype=np.float64)
+    m = p.size
+    order = np.argsort(p, kind="stable")
+    scaled = np.minimum(1.0, (m - np.arange(m)) * p[order])
+    adjusted = np.empty(m)
+    adjusted[order] = np.maximum.accumulate(scaled)
+    return adjusted

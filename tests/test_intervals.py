@@ -204,3 +204,16 @@ def test_bootstrap_p_value_follows_the_draws_standard_error():
     a = np.random.default_rng(2).normal(10, 2, (3, 40))
     diff, low, high, p = iv.two_way_difference_test(a + 1.0, a)
     assert (diff, low, high) == iv.two_way_difference_ci(a + 1.0, a) and p < 1e-4
+
+
+def test_probability_of_improvement_over_a_baseline_carries_the_start_spread():
+    rng = np.random.default_rng(3)
+    learned = rng.normal(10.5, 5.0, (10, 50))  # 10 seeds x 50 starts, each episode its own luck
+    baseline = rng.normal(10.0, 5.0, (1, 50))  # one run on the same starts
+    point, low, high = iv.two_way_probability_of_improvement(learned, baseline)
+    assert point == iv.improvement_probability(learned.mean(1)[:, None], baseline.mean(1)[:, None])
+    # Over seeds alone the baseline is one fixed number; over starts too its mean moves.
+    _, old_low, old_high = iv.probability_of_improvement(learned.mean(1), baseline.mean(1))
+    assert low <= point <= high and high - low > old_high - old_low + 0.1, (low, high, old_low, old_high)
+    far = iv.two_way_probability_of_improvement(learned + 100.0, baseline)
+    assert far == (1.0, 1.0, 1.0)

@@ -11,7 +11,8 @@ stratified-bootstrap interval, as rliable reports it. Every learned policy is co
 every other policy: the difference of mean explored area, paired by start pose, with its
 interval, and "decided" only when that interval excludes 0 and, over the map's whole table of
 comparisons, Holm's correction keeps the chance of any false verdict at 5 %; between two groups
-of runs also the probability of improvement over seeds. Beside every figure stands the map's bound:
+of runs also the probability of improvement over seeds (its interval resamples the starts too,
+`intervals.two_way_probability_of_improvement`). Beside every figure stands the map's bound:
 the area a robot of this size could see from the reachable free space (`reachable.py`).
 
 The report's tables are written by `write_tables`; its figures by
@@ -30,9 +31,9 @@ from tqdm.auto import tqdm
 
 from explore_kit.config import EnvConfig, default_jobs
 from explore_kit.evaluate.baselines import BASELINES, make_baseline
-from explore_kit.evaluate.intervals import (decided, holm_adjusted, iqm, probability_of_improvement,
-                                            stratified_bootstrap_ci, two_way_difference_test,
-                                            two_way_mean_ci)
+from explore_kit.evaluate.intervals import (decided, holm_adjusted, iqm, stratified_bootstrap_ci,
+                                            two_way_difference_test, two_way_mean_ci,
+                                            two_way_probability_of_improvement)
 from explore_kit.evaluate.protocol import run_on_starts
 from explore_kit.learn.policies import load_q_policy
 from explore_kit.learn.runtime import set_torch_for_small_nets
@@ -250,7 +251,7 @@ def comparisons(outcomes: dict, policies: list[PolicySpec], map_name) -> list[di
                    "diff_ci_low": low, "diff_ci_high": high, "p_value": p,
                    "decided_alone": decided(low, high)}
             if x.shape[0] > 1 or y.shape[0] > 1:
-                poi, plo, phi = probability_of_improvement(x.mean(axis=1), y.mean(axis=1))
+                poi, plo, phi = two_way_probability_of_improvement(x, y)
                 row.update(poi=poi, poi_ci_low=plo, poi_ci_high=phi)
             rows.append(row)
     for row, p_holm in zip(rows, holm_adjusted([r["p_value"] for r in rows])):

@@ -201,6 +201,30 @@ def probability_of_improvement(x, y, reps: int = 2000, confidence: float = 0.95,
     return point, float(low), float(high)
 
 
+def two_way_probability_of_improvement(a, b, reps: int = 2000, confidence: float = 0.95,
+                                       seed: int = 0):
+    """(point, low, high) of P(A > B) over the training seeds of two (runs, starts) arrays on
+    the same starts: the point is `improvement_probability` of the per-run means over starts;
+    each bootstrap draw resamples the starts once for both sides and the runs of each side
+    independently, as `two_way_difference_ci` does. So a baseline (one run) still carries the
+    start-to-start spread, which `probability_of_improvement` of per-run means cannot see."""
+    a, b = _paired(a, b, ("a", "b"), "starts")
+    point = improvement_probability(a.mean(axis=1)[:, None], b.mean(axis=1)[:, None])
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, a.shape[1], size=(reps, a.shape[1]))
+
+    def resampled_run_means(scores):
+        per_draw = scores[:, picks].mean(axis=2).T  # (reps, runs): each run over the drawn starts
+        runs = rng.integers(0, scores.shape[0], size=per_draw.shape)
+        return np.take_along_axis(per_draw, runs, axis=1)
+
+    x, y = resampled_run_means(a), resampled_run_means(b)
+    wins = (x[:, :, None] > y[:, None, :]).mean(axis=(1, 2))
+    ties = (x[:, :, None] == y[:, None, :]).mean(axis=(1, 2))
+    low, high = percentile_interval(wins + 0.5 * ties, confidence)
+    return point, float(low), float(high)
+
+
 # --- differences ------------------------------------------------------------------------------
 
 

@@ -40,10 +40,11 @@ exact)."""
 
 JUMP_WHEN_MEAN_DISTANCE = 10.0
 """Beams jump on a map whose free cells lie this far [cells] from a wall on average; on the
-others they visit every crossing. Measured, 64 robots, random actions, one core: real/depot
-(0.05 m cells, 20.9 on average) 1.65-2.1 times the steps per second with jumps; Map-1 (0.25 m
-cells, 2.0) 0.7-0.8 times, real/tb3_sandbox (0.05 m cells, 5.3) 0.74-0.78 times: there the
-look-ups cost more than the jumps save."""
+others they visit every crossing and look nothing up (the march then costs what it cost
+before jumps existed). Measured, 64 robots, random actions, one core: real/depot (0.05 m
+cells, 20.9 on average) 1.56-2.1 times the steps per second with jumps; with jumps forced on,
+Map-1 (0.25 m cells, 2.0) 0.7-0.8 times, real/tb3_sandbox (0.05 m cells, 5.3) 0.74-0.78 times:
+there the look-ups cost more than the jumps save."""
 
 LOOKUP_EVERY_CELLS = 6.0
 """Where the wall is too near to jump, the beam looks the distance up again after this
@@ -157,17 +158,24 @@ def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, dist, out_rang
         graze = False
         tu = t0u if n_cross > 0 else np.inf
         tv = t0v if n_cross > 0 else np.inf
-        # Travel [cells] at which the wall distance is looked up next.
-        check_at = 0.0 if map_i[m, MI_JUMPS] else np.inf
+        # The march stops to look the wall distance up at travel `limit` [cells]: at the first
+        # crossing on a map where beams jump, else only at the range (no look-up at all).
+        limit = 0.0 if map_i[m, MI_JUMPS] else range_cells
         while True:
-            t_next = min(tu, tv)
-            if t_next >= check_at and t_next < range_cells:
-                # The wall distance at the next crossing's point: far from walls, jump.
-                pu = min(max(int(np.floor(u0 + dx * t_next)), 0), framed_cols - 1)
-                pv = min(max(int(np.floor(v0 + dy * t_next)), 0), framed_rows - 1)
+            # The nearer crossing (ties: the vertical line's).
+            take_u = tu <= tv
+            t = tu if take_u else tv
+            if not (t < limit):
+                if not (t < range_cells):
+                    break
+                # The wall distance at this crossing's point: far from walls, jump.
+                pu = min(max(int(np.floor(u0 + dx * t)), 0), framed_cols - 1)
+                pv = min(max(int(np.floor(v0 + dy * t)), 0), framed_rows - 1)
                 r = int(dist[dist_off + pv * framed_cols + pu])
-                if r > SKIP_CELLS_LESS:
-                    t_to = t_next + (r - SKIP_CELLS_LESS)
+                if r <= SKIP_CELLS_LESS:
+                    limit = min(t + LOOKUP_EVERY_CELLS, range_cells)
+                else:
+                    t_to = t + (r - SKIP_CELLS_LESS)
                     if tu < t_to:
                         k = min(max(int(np.floor((t_to - t0u) / stu)), ku), n_cross)
                         line_u += step_line_u * (k - ku)
@@ -180,14 +188,9 @@ def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, dist, out_rang
                         kv = k
                         kvf = float(k)
                         tv = t0v + stv * kvf if kv < n_cross else np.inf
-                    check_at = t_to
+                    limit = min(t_to, range_cells)
                     continue
-                check_at = t_next + LOOKUP_EVERY_CELLS
-            # The nearer crossing (ties: the vertical line's).
-            if tu <= tv:
-                t = tu
-                if not (t < range_cells):
-                    break
+            if take_u:
                 b = bu + sbu * kuf
                 cell = np.floor(b)
                 idx = int(cell) * n_lines_cols + line_u
@@ -196,9 +199,6 @@ def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, dist, out_rang
                 line_u += step_line_u
                 tu = t0u + stu * kuf if ku < n_cross else np.inf
             else:
-                t = tv
-                if not (t < range_cells):
-                    break
                 b = bv + sbv * kvf
                 cell = np.floor(b)
                 idx = int(cell) + line_v

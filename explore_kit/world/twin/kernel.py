@@ -113,6 +113,17 @@ def _axis(a0, b0, da, db, line_stride, axis, size, range_cells):
 
 
 @njit(cache=True)
+def _jump(t_to, t0, step_t, k, line, step_line, n_cross):
+    """One axis of a beam moved on to its last crossing before travel `t_to` [cells] (never
+    back): (k, k as a float, the line's flat index part, the crossing's travel; inf past
+    n_cross), the same values the march would reach crossing by crossing."""
+    k_to = min(max(int(np.floor((t_to - t0) / step_t)), k), n_cross)
+    line += step_line * (k_to - k)
+    kf = float(k_to)
+    return k_to, kf, line, (t0 + step_t * kf if k_to < n_cross else np.inf)
+
+
+@njit(cache=True)
 def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, dist, out_ranges, out_graze):
     """The scan from (x, y, heading) on map m into out_ranges (float32 ranges / max range)
     and out_graze (True: the beam's hit is a face's extension past a wall corner).
@@ -177,17 +188,9 @@ def cast(x, y, heading, cos_a, sin_a, m, map_f, map_i, low, high, dist, out_rang
                 else:
                     t_to = t + (r - SKIP_CELLS_LESS)
                     if tu < t_to:
-                        k = min(max(int(np.floor((t_to - t0u) / stu)), ku), n_cross)
-                        line_u += step_line_u * (k - ku)
-                        ku = k
-                        kuf = float(k)
-                        tu = t0u + stu * kuf if ku < n_cross else np.inf
+                        ku, kuf, line_u, tu = _jump(t_to, t0u, stu, ku, line_u, step_line_u, n_cross)
                     if tv < t_to:
-                        k = min(max(int(np.floor((t_to - t0v) / stv)), kv), n_cross)
-                        line_v += step_line_v * (k - kv)
-                        kv = k
-                        kvf = float(k)
-                        tv = t0v + stv * kvf if kv < n_cross else np.inf
+                        kv, kvf, line_v, tv = _jump(t_to, t0v, stv, kv, line_v, step_line_v, n_cross)
                     limit = min(t_to, range_cells)
                     continue
             if take_u:

@@ -66,7 +66,8 @@ def test_the_baselines_agree_on_the_papers_maps():
 
 @needs_proof
 @pytest.mark.xfail(strict=True, reason=(
-    "measured at 0589006 (results/worlds_agree.md): 29 of 36 rows agree on all three measures; "
+    "measured at 0589006 and again with the fixed frontier explorer (results/worlds_agree.md): 29 of "
+    "36 rows agree on all three measures; "
     "7 differ on one or two: curiosity seed 0 on map1, map2 and the depot and its paper pick on "
     "map1 (explored m² or steps), extrinsic seed 0 on map1 (collisions), spin and reflex on the "
     "TurtleBot3 sandbox (steps; the reflex collides in 14 of 50 episodes in the twin against 7)"))

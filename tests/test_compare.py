@@ -101,3 +101,42 @@ def test_a_verdict_the_interval_alone_decides_can_be_undone_by_holm_over_the_map
     row = {"a": "x", "b": "y", "diff_m2": 1.0, "diff_ci_low": 0.2, "diff_ci_high": 2.0,
            "decided_alone": True, "decided": False}
     assert verdict(row) == "not decided after Holm"
+
+
+TINY_MAZE = """name: tiny maze
+resolution: 0.25
+start: [1.0, 1.0, 0.0]
+grid: |
+  ##########
+  ##########
+  ##......##
+  ##......##
+  ##......##
+  ##......##
+  ##......##
+  ##......##
+  ##########
+  ##########
+"""
+
+
+def test_a_small_map_gets_the_starts_it_has_room_for_and_compare_runs_them(write_map, tmp_path, capsys):
+    path = write_map(TINY_MAZE, "tiny.yaml")
+    out = tmp_path / "cmp"
+    assert main(["compare", "--policies", "spin", "--maps", str(path), "--episodes", "20",
+                 "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "made one of 4 poses (it has room for only 4 of the 50 asked)" in err
+    assert "has room for 4 fixed starts, not 20: every policy runs those 4 there" in err
+    rows = json.loads((out / "compare.json").read_text())["rows"]
+    assert [r["episodes"] for r in rows] == [4]
+
+
+def test_make_start_set_asked_for_more_than_a_map_has_room_for_says_how_many_or_gives_them(write_map):
+    from explore_kit.world.maps import load_map
+    from explore_kit.world.starts import make_start_set
+
+    occ = load_map(write_map(TINY_MAZE, "tiny.yaml"))
+    with pytest.raises(ValueError, match="has room for only 4 start poses"):
+        make_start_set(occ, 50, 1, 0.45)
+    assert make_start_set(occ, 50, 1, 0.45, at_most=True).shape == (4, 3)

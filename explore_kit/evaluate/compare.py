@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,7 +41,7 @@ from explore_kit.learn.runtime import set_torch_for_small_nets
 from explore_kit.store.logs import format_row
 from explore_kit.world.episodes import MILESTONES
 from explore_kit.world.reachable import coverage_bound
-from explore_kit.world.starts import load_start_set
+from explore_kit.world.starts import START_SET_KINDS, load_start_set
 
 CHUNK = 10
 """Starts per parallel task: small enough that a slow policy spreads over every core."""
@@ -157,20 +158,29 @@ class Outcome:
 
 def run_compare(policies: list[PolicySpec], maps, episodes: int, config: EnvConfig | None = None,
                 jobs: int | None = None, progress: bool = True) -> dict:
-    """Run every policy (every seed of it) from the first `episodes` starts of each map.
+    """Run every policy (every seed of it) from the first `episodes` starts of each map. A small
+    map whose start set holds fewer than the usual 50 (it had room for no more) runs all of
+    its own, and a line on stderr says how many; asking a full set for more is refused.
 
     Returns {(label, map): Outcome}. Work is split into tasks of CHUNK starts, run in `jobs`
     processes (default one per core); the episodes do not depend on the split.
     """
     config = config if config is not None else EnvConfig()
+    if episodes < 1:
+        raise ValueError(f"--episodes must be at least 1, got {episodes}.")
+    per_map = {}
     for map_name in maps:
         available = len(load_start_set(map_name, "test", config))
-        if not 1 <= episodes <= available:
+        if available >= START_SET_KINDS["test"] and episodes > available:
             raise ValueError(f"--episodes must be between 1 and {available} (the start set of "
                              f"{map_name}), got {episodes}.")
-    tasks = [(spec, i, map_name, first, min(CHUNK, episodes - first), config)
+        per_map[map_name] = min(episodes, available)
+        if available < episodes:
+            print(f"explore_kit: map '{map_name}' has room for {available} fixed starts, not "
+                  f"{episodes}: every policy runs those {available} there.", file=sys.stderr)
+    tasks = [(spec, i, map_name, first, min(CHUNK, per_map[map_name] - first), config)
              for map_name in maps for spec in policies
-             for i in range(max(1, len(spec.files))) for first in range(0, episodes, CHUNK)]
+             for i in range(max(1, len(spec.files))) for first in range(0, per_map[map_name], CHUNK)]
     jobs = jobs or default_jobs()
     collected: dict = {}
     if jobs == 1:

@@ -54,14 +54,15 @@ def free_distance_m(occ_map: OccupancyMap, x: float, y: float, heading: float,
 
 
 def make_start_set(occ_map: OccupancyMap, n: int, seed: int, clearance_m: float,
-                   ahead_clear_m: float = AHEAD_CLEAR_M) -> np.ndarray:
+                   ahead_clear_m: float = AHEAD_CLEAR_M, at_most: bool = False) -> np.ndarray:
     """`n` start poses (x [m], y [m], heading [rad]) as a float64 array (n, 3).
 
     Each pose sits at the centre of a different free cell with no wall within `clearance_m`
     [m], and faces a heading drawn uniformly until the beam straight ahead is clear for at
     least `ahead_clear_m` [m] (cells where 100 draws fail are skipped). One generator seeded
     with `seed` draws everything, so the same map and seed give the same set. Values are
-    rounded to 6 decimals, as the start set file stores them.
+    rounded to 6 decimals, as the start set file stores them. A map with room for fewer than
+    `n`: ValueError saying how many, or with `at_most` those fewer poses.
     """
     rng = np.random.default_rng(seed)
     rows, cols = np.nonzero(occ_map.clear_cells(clearance_m))
@@ -78,6 +79,8 @@ def make_start_set(occ_map: OccupancyMap, n: int, seed: int, clearance_m: float,
                 break
         if len(poses) == n:
             return np.round(np.array(poses), 6)  # as the CSV stores them
+    if at_most and poses:
+        return np.round(np.array(poses), 6)
     raise ValueError(f"Map '{occ_map.name}' has room for only {len(poses)} start poses with "
                      f"{clearance_m} m clearance and {ahead_clear_m} m clear ahead; {n} asked.")
 
@@ -148,7 +151,8 @@ def load_start_set(map_name, kind: str = "test", config: EnvConfig | None = None
 
     A map without a stored set (a map passed as a path, say) gets one made by `make_start_set`
     with the kind's seed, written next to the map file when that folder is writable, and a
-    message on stderr says so. `n`: the default count of the kind (50 test, 10 validation).
+    message on stderr says so. `n`: the default count of the kind (50 test, 10 validation); a
+    small map with room for fewer gets as many as it has room for, and the message says how many.
     """
     check_kind(kind)
     config = config if config is not None else EnvConfig()
@@ -157,12 +161,13 @@ def load_start_set(map_name, kind: str = "test", config: EnvConfig | None = None
     if path.is_file():
         return read_start_set(path, occ_map, config.start_clearance_m)
     n = n or START_SET_KINDS[kind]
-    poses = make_start_set(occ_map, n, START_SET_SEEDS[kind], config.start_clearance_m)
+    poses = make_start_set(occ_map, n, START_SET_SEEDS[kind], config.start_clearance_m, at_most=True)
     try:
         write_start_set(path, poses, occ_map, kind, START_SET_SEEDS[kind], config.start_clearance_m)
         where = f"saved to {path}"
     except OSError:
         where = f"not saved ({path.parent} is not writable)"
-    print(f"explore_kit: map '{occ_map.name}' had no {kind} start set; made one of {n} poses "
-          f"(seed {START_SET_SEEDS[kind]}), {where}.", file=sys.stderr)
+    room = "" if len(poses) == n else f" (it has room for only {len(poses)} of the {n} asked)"
+    print(f"explore_kit: map '{occ_map.name}' had no {kind} start set; made one of {len(poses)} poses"
+          f"{room} (seed {START_SET_SEEDS[kind]}), {where}.", file=sys.stderr)
     return poses

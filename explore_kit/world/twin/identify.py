@@ -256,8 +256,9 @@ def hidden_state_spread(policy, map_name: str = "map1", episodes: int = 25, seed
                 action = policy.act(obs, info["pose"])
                 if t >= SETTLE_STEPS:
                     state = pybullet_state(world)
-                    saved.append((p.saveState(physicsClientId=cid), state, action))
-                    states.append(state)
+                    states.append(state)  # every settled state joins the pool of hidden parts
+                    if len(saved) < max_samples:  # the first max_samples are retaken
+                        saved.append((p.saveState(physicsClientId=cid), state, action))
                 obs, _, terminated, truncated, info = env.step(action)
                 if terminated or truncated or info["collided"]:
                     break
@@ -270,7 +271,7 @@ def hidden_state_spread(policy, map_name: str = "map1", episodes: int = 25, seed
             return np.array(world.pose())
 
         pos, heading, procedure = [], [], 0.0
-        for state_id, planar, action in saved[:max_samples]:
+        for state_id, planar, action in saved:
             truth = next_pose(state_id, planar, action, None)
             again = next_pose(state_id, planar, action, planar)
             procedure = max(procedure, float(np.hypot(*(again[:2] - truth[:2]))))
@@ -279,6 +280,7 @@ def hidden_state_spread(policy, map_name: str = "map1", episodes: int = 25, seed
             mean_heading = math.atan2(np.sin(guesses[:, 2]).mean(), np.cos(guesses[:, 2]).mean())
             pos.append(float(np.hypot(*(guesses[:, :2].mean(0) - truth[:2]))))
             heading.append(abs(float(_wrap(truth[2] - mean_heading))))
+            p.removeState(state_id, physicsClientId=cid)  # saved states hold memory until removed
     finally:
         env.close()
     return {"pos_m": np.array(pos), "heading_rad": np.array(heading), "procedure_m": procedure}

@@ -1,5 +1,7 @@
-"""Every exercise check of the notebooks can fail: fed trivial answers (the unchanged stub,
-`return 1`, a constant, a constant policy) it fails, fed the reference answer it passes.
+"""Every exercise check of the notebooks can fail: fed trivial and nonsense answers (the
+unchanged stub, `return 1`, a constant, a constant policy, the right quantity in the wrong form,
+a reward that pays for where the robot is) it fails, fed the reference answer it passes; a
+failed try never shows the right answer, which only `show_answer` prints.
 The checks live in explore_kit/course/exercises.py; the notebooks call them with their own data,
 these tests with small hand-made data of the same shape."""
 
@@ -74,6 +76,22 @@ def ref_signed(pred, target):
     return float(np.sum(pred - target) / len(target))
 
 
+def kit_turn(wheel_speed_rad_s, wheel_radius_m, wheel_separation_m, control_period_s):
+    """The right formula with the kit's robot written in: passes at the kit's geometry only."""
+    return ref_turn(wheel_speed_rad_s, 0.0975, 0.33, 0.1)
+
+
+def ref_plus_position():
+    """The reference reward and a little pay for where the robot is (x): a position reward."""
+    reward = make_ref_r_explore()
+    return lambda info: reward(info) - 1e-3 * info["pose"][0]
+
+
+def random_policy():
+    rng = np.random.default_rng(0)
+    return lambda obs: int(rng.integers(3))
+
+
 # --- hand-made data ---------------------------------------------------------------------------
 
 
@@ -140,53 +158,73 @@ def ref_rnd_reward(f_out, g_out):
 
 # (check, a function of an answer -> (passed, message), the reference answer, trivial answers)
 CASES = {
-    "00_1": (lambda a: ex.check_ex_00_1(a, "map1"), "map1", [None, 1, "map2"]),
-    "00_2": (lambda a: ex.check_ex_00_2(a, [5.0, 4.0, 2.0]), 2, [None, 0, 1, -1]),
-    "00_3": (lambda a: ex.check_ex_00_3(a, [100, 150, 40]), 2, [None, 0, 1]),
-    "01_1": (lambda f: ex.check_ex_01_1(f, *turn_context()), ref_turn, [stub, one, lambda *a: 8.46]),
-    "01_2": (lambda a: ex.check_ex_01_2(a, np.linspace(-math.pi / 2, math.pi / 2, 200)), 99, [None, 0, 1]),
+    "00_1": (lambda a: ex.check_ex_00_1(a, "map1"), "map1", [None, 1, "map2", ["map1"]]),
+    "00_2": (lambda a: ex.check_ex_00_2(a, [5.0, 4.0, 2.0]), 2, [None, 0, 1, -1, True, 2.0, 3]),
+    "00_3": (lambda a: ex.check_ex_00_3(a, [100, 150, 40]), 2, [None, 0, 1, -1, 40]),
+    "01_1": (lambda f: ex.check_ex_01_1(f, *turn_context()), ref_turn,
+             [stub, one, lambda *a: 8.46, kit_turn, lambda w, r, s, dt: r * w / s * dt]),
+    "01_2": (lambda a: ex.check_ex_01_2(a, np.linspace(-math.pi / 2, math.pi / 2, 200)), 99,
+             [None, 0, 1, 99.0, True, -1, 200]),
     "01_3": (lambda f: ex.check_ex_01_3(f, RANDOM_MAP1_STEPS), ref_reflex,
-             [stub, one, zero, lambda obs: 2]),
+             [stub, one, zero, lambda obs: 2, random_policy(), lambda obs: 1 + int(obs.argmin()) % 2]),
     "01_4": (lambda drive: ex.check_ex_01_4(hand_env(drive)), ref_reflex, [None, one, zero]),
     "02_1": (lambda f: ex.check_ex_02_1(f, EPISODE, GAMMA, GAMMA ** 41 * -100.0), ref_discounted_return,
-             [stub, one, zero, lambda r, g: sum(r)]),
-    "02_2": (lambda a: ex.check_ex_02_2(a, GAMMA), 68, [None, 1, 0, 100]),
+             [stub, one, zero, lambda r, g: sum(r), lambda r, g: sum(g ** (k + 1) * x for k, x in enumerate(r)),
+              lambda r, g: sum(g ** (len(r) - 1 - k) * x for k, x in enumerate(r)), lambda r, g: list(r)]),
+    "02_2": (lambda a: ex.check_ex_02_2(a, GAMMA), 68, [None, 1, 0, 100, 68.0, -1, 69, True]),
     "02_3": (lambda a: ex.check_ex_02_3(a, {("map1", "map start"): 60.0, ("map1", "random starts"): 45.5,
                                             ("map2", "map start"): 70.0, ("map2", "random starts"): 40.0}),
-             {"map1": 14.5, "map2": 30.0}, [None, {"map1": None, "map2": None}, {"map1": 1, "map2": 1}]),
+             {"map1": 14.5, "map2": 30.0}, [None, {"map1": None, "map2": None}, {"map1": 1, "map2": 1},
+                                            {"map1": -14.5, "map2": -30.0}, {"map1": 14.5}]),
     "02_4": (lambda f: ex.check_ex_02_4(f, ExploreEnv("map1")), make_ref_r_explore(),
-             [stub, one, zero, lambda info: -100.0 if info["collided"] else 0.0]),
-    "03_3": (ex.check_ex_03_3, (4.94, -0.01), [None, (None, None), (1, 1), (4.94, 4.94)]),
-    "03_1": (ex.check_ex_03_1, 3 / (2 * math.sqrt(math.pi)), [None, 1, 0, 0.5]),
-    "03_2": (lambda a: ex.check_ex_03_2(a, "dqn"), "dqn", [None, 1, "double"]),
+             [stub, one, zero, lambda info: -100.0 if info["collided"] else 0.0,
+              lambda info: info["pose"][0], lambda info: info["coverage_m2"], lambda info: info["coverage"],
+              lambda info: -1.0, lambda info: info["step"], lambda info: -info["pose"][0], ref_plus_position()]),
+    "03_3": (ex.check_ex_03_3, (4.94, -0.01), [None, (None, None), (1, 1), (4.94, 4.94), (-0.01, 4.94),
+                                               4.94, ("4.94", "-0.01"), (5.94, 0.99)]),
+    "03_1": (ex.check_ex_03_1, 3 / (2 * math.sqrt(math.pi)), [None, 1, 0, 0.5, float("nan"), "0.85", 3]),
+    "03_2": (lambda a: ex.check_ex_03_2(a, "dqn"), "dqn", [None, 1, "double", "not decided", "DQN", "both"]),
     "03_4": (ex.check_ex_03_4, ref_target_gap,
-             [stub, one, lambda a, b: np.zeros(len(a)), lambda a, b: np.max(b, 1) - np.max(a, 1)]),
+             [stub, one, lambda a, b: np.zeros(len(a)), lambda a, b: np.max(b, 1) - np.max(a, 1),
+              lambda a, b: np.max(a, 1) - a[np.arange(len(a)), a.argmax(1)],
+              lambda a, b: np.abs(np.max(b, 1) - np.max(a, 1)), lambda a, b: float(ref_target_gap(a, b).mean())]),
     "04_1": (lambda fs: ex.check_ex_04_1(*fs, PRED, NEXT_OBS), (ref_mse, ref_signed),
-             [(stub_none, stub_none), (stub, stub), (one, one), (ref_mse, lambda p, t: float(np.abs(p - t).mean()))]),
+             [(stub_none, stub_none), (stub, stub), (one, one), (ref_mse, lambda p, t: float(np.abs(p - t).mean())),
+              (zero, zero), (ref_mse, zero), (lambda p, t: float(np.sum((p - t) ** 2)), ref_signed)]),
     "04_2": (lambda a: ex.check_ex_04_2(a, NEXT_OBS), NEXT_OBS + HALVES,
-             [None, 1, torch.ones(200), NEXT_OBS.clone(), NEXT_OBS + ZIGZAG]),
+             [None, 1, torch.ones(200), NEXT_OBS.clone(), NEXT_OBS + ZIGZAG, torch.full((200,), float("nan")),
+              NEXT_OBS + 0.2, torch.ones(100), NEXT_OBS + torch.where(torch.arange(200) < 100, float("inf"), -float("inf"))]),
     "04_3": (lambda a: ex.check_ex_04_3(a, {200: [13.0, 14.1, 12.2], 800: [1.2, 1.0, 1.4], 5000: [0.9, 0.8, 1.0]}),
-             "shrinks", [None, 1, "grows"]),
+             "shrinks", [None, 1, "grows", "Grows", "shrink"]),
     "04_4": (lambda a: ex.check_ex_04_4(a, [0.020, 0.021, 0.019], [0.030, 0.031, 0.032]), "unseen_map1",
-             [None, 1, "map2", "not decided"]),
+             [None, 1, "map2", "not decided", "MAP2", "unseen"]),
     "05_1": (lambda a: ex.check_ex_05_1(a, TRAIN_RUNS), {"curiosity": 0.75, "extrinsic": 0.5},
              [None, {"curiosity": None, "extrinsic": None}, {"curiosity": 1, "extrinsic": 1},
-              {"curiosity": 0, "extrinsic": 0}]),
-    "05_2": (lambda a: ex.check_ex_05_2(a, TRAIN_RUNS, 150), 2, [None, 1, 0]),
-    "05_3": (lambda a: ex.check_ex_05_3(a, "identical"), "identical", [None, 1, "different"]),
-    "05_4": (lambda a: ex.check_ex_05_4(a, VALIDATION), 1.5, [None, 1, 0, 5.5]),
+              {"curiosity": 0, "extrinsic": 0}, {"curiosity": 3, "extrinsic": 2},
+              {"curiosity": 0.5, "extrinsic": 0.75}, {"curiosity": 0.75}]),
+    "05_2": (lambda a: ex.check_ex_05_2(a, TRAIN_RUNS, 150), 2, [None, 1, 0, 4, True, 2.0, -2]),
+    "05_3": (lambda a: ex.check_ex_05_3(a, "identical"), "identical", [None, 1, "different", "similar", "same"]),
+    "05_4": (lambda a: ex.check_ex_05_4(a, VALIDATION), 1.5, [None, 1, 0, 5.5, -1.5, float("nan"), "1.5"]),
     "06_1": (lambda a: ex.check_ex_06_1(a, {"best.pt": [1.0, 2.0], "best_paper.pt": [5.0, 6.0], "last.pt": [2.0, 3.0]}),
-             "best_paper.pt", [None, 1, "best.pt"]),
+             "best_paper.pt", [None, 1, "best.pt", "last.pt", "best_paper"]),
     "06_2": (lambda a: ex.check_ex_06_2(a, TEST_RUNS),
-             float(np.corrcoef([400, 30, 400, 200], [20.0, 6.0, 12.0, 18.0])[0, 1]), [None, 1, 0]),
+             float(np.corrcoef([400, 30, 400, 200], [20.0, 6.0, 12.0, 18.0])[0, 1]),
+             [None, 1, 0, np.corrcoef([400, 30, 400, 200], [20.0, 6.0, 12.0, 18.0]),
+              -float(np.corrcoef([400, 30, 400, 200], [20.0, 6.0, 12.0, 18.0])[0, 1]), float("nan"), 2.0,
+              float(np.corrcoef([400, 30], [20.0, 6.0])[0, 1])]),
     "06_3": (lambda a: ex.check_ex_06_3(a, REPORT, BASELINES), ("wall", False),
-             [None, (None, None), (1, 1), ("reflex", True), ("wall", True)]),
+             [None, (None, None), (1, 1), ("reflex", True), ("wall", True), ("wall", "no"), ("wall", 0),
+              ("frontier", False)]),
     "07_1": (lambda f: ex.check_ex_07_1(f, RND(CuriosityConfig(), seed=0), SCANS), ref_rnd_reward,
-             [stub_none, stub, one, zero, lambda f, g: ((f - g) ** 2).sum(-1), lambda f, g: ((f - g) ** 2).mean()]),
+             [stub_none, stub, one, zero, lambda f, g: ((f - g) ** 2).sum(-1), lambda f, g: ((f - g) ** 2).mean(),
+              lambda f, g: np.full(len(f), np.nan), lambda f, g: np.abs(f - g).mean(axis=1),
+              lambda f, g: ((f - g) ** 2).mean(axis=0)]),
     "07_2": (ex.check_ex_07_2, lambda r, scale, gamma: scale * r / (1 - gamma),
-             [stub_none, stub, lambda r, s, g: 1.0, lambda r, s, g: s * r, lambda r, s, g: r / (1 - g)]),
+             [stub_none, stub, lambda r, s, g: 1.0, lambda r, s, g: s * r, lambda r, s, g: r / (1 - g),
+              lambda r, s, g: s * r / (1 - g) ** 2, lambda r, s, g: s * r * g / (1 - g), lambda r, s, g: math.inf]),
     "07_3": (lambda a: ex.check_ex_07_3(a, STUDY_TABLE), ("coverage", False),
-             [None, (None, None), (1, 1), ("rnd", False), ("coverage", True)]),
+             [None, (None, None), (1, 1), ("rnd", False), ("coverage", True), ("coverage", "False"),
+              ("extrinsic", False), "coverage"]),
 }
 TRIVIAL = [(name, i) for name, (_, _, trivials) in CASES.items() for i in range(len(trivials))]
 
@@ -219,3 +257,62 @@ def test_the_scoreboard_counts_and_never_raises(capsys):
     assert board.report() == (1, 3)
     out = capsys.readouterr().out
     assert "99: 1 of 3 exercises passed" in out and "its check cell has not run" in out
+
+
+def test_the_scoreboard_hints_from_the_second_try_and_shows_the_answer_only_on_request(capsys):
+    board = ex.Scoreboard("98", count=1)
+    assert board.check(1, ex.check_ex_03_2, "double", "dqn") is False
+    first = capsys.readouterr().out
+    assert "'dqn'" not in first and "hint" not in first
+    board.check(1, ex.check_ex_03_2, "not decided", "dqn")
+    second = capsys.readouterr().out
+    assert "hint:" in second and "'dqn'" not in second and 'show_answer("98.1")' in second
+    assert "'dqn'" in ex.show_answer("98.1")
+    assert board.graded() == [{"number": 1, "passed": False, "attempted": True, "answer_shown": True,
+                               "message": board.results[1].message}]
+
+
+def test_an_unchanged_stub_is_not_attempted_and_a_crash_is():
+    assert ex.check_ex_02_1(stub, EPISODE, GAMMA, -1.0).attempted is False
+    assert ex.check_ex_02_2(None, GAMMA).attempted is False
+    assert ex.check_ex_02_1(lambda r, g: 1 / 0, EPISODE, GAMMA, -1.0).attempted is True
+
+
+def test_show_answer_refuses_a_bad_name_in_one_sentence():
+    with pytest.raises(ValueError, match="not an exercise name"):
+        ex.show_answer("two")
+    with pytest.raises(ValueError, match="no scoreboard of notebook '97'"):
+        ex.show_answer("97.1")
+
+
+def shown(value) -> list[str]:
+    """How a reference answer would be written in a message: words as they are, numbers to
+    2 and 4 decimals (ints of 10 and more as they are)."""
+    if isinstance(value, str):
+        return [value]
+    if isinstance(value, bool) or callable(value) or value is None:
+        return []
+    if isinstance(value, (tuple, list)):
+        return [text for v in value for text in shown(v)]
+    if isinstance(value, dict):
+        return [text for v in value.values() for text in shown(v)]
+    if isinstance(value, int):
+        return [str(value)] if abs(value) >= 10 else []
+    if isinstance(value, float):
+        return [f"{value:.2f}", f"{value:.4f}"]
+    return []
+
+
+@pytest.mark.parametrize("name", sorted(n for n in CASES if shown(CASES[n][1])))
+def test_a_wrong_try_never_shows_the_right_answer(name):
+    """Every wrong try whose check keeps an answer for show_answer: its message holds none of it."""
+    check, reference, trivials = CASES[name]
+    for answer in trivials:
+        verdict = check(answer)
+        if verdict.answer is None:   # not a wrong try but an answer of the wrong form ("answer 'a' or 'b'")
+            continue
+        for text in shown(reference):
+            if text in repr(answer):   # the message may quote the student's own answer
+                continue
+            assert text not in verdict.message, f"{name}: {answer!r} is told {text!r}: {verdict.message}"
+        assert verdict.answer not in verdict.message

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_int
+from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_int, wrong
 
 
 @exercise_check
@@ -13,8 +13,12 @@ def check_ex_00_1(answer, trained_on: str):
     """The name of the map the policy was trained on (the run's config.json says it)."""
     if answer is None:
         return False, NOT_DONE
+    if not isinstance(answer, str):
+        return False, f"{answer!r} is not a map's name: answer a string such as the maps' names in this notebook"
     if answer != trained_on:
-        return False, f"the policy was not trained on {answer!r}: look at its run's config.json"
+        return wrong(f"the policy was not trained on {answer!r}: look at its run's config.json",
+                     hint="the policy file sits in its run's folder, beside config.json; its \"map\" key names the map",
+                     answer=f"{trained_on!r} (config.json of the policy's run)")
     return True, f"the policy was trained on {trained_on}"
 
 
@@ -27,7 +31,9 @@ def check_ex_00_2(answer, explored_m2):
     if not is_int(answer) or not 0 <= answer < len(explored):
         return False, f"{answer!r} is not an index of one of the {len(explored)} recorded episodes"
     if explored[answer] > explored.min():
-        return False, f"start {answer} explored {explored[answer]:.1f} m²; another explored less"
+        return wrong(f"start {answer} explored {explored[answer]:.1f} m²; another explored less",
+                     hint="the fixed starts are numbered from 0 in the order of `rows`: np.argmin over their coverage_m2",
+                     answer=f"start {int(np.argmin(explored))} ({explored.min():.1f} m²)")
     return True, f"start {answer}: {explored[answer]:.1f} m², the least of {len(explored)}"
 
 
@@ -40,5 +46,7 @@ def check_ex_00_3(answer, steps):
     if not is_int(answer) or not 0 <= answer < len(steps):
         return False, f"{answer!r} is not the number of one of the {len(steps)} recorded episodes"
     if steps[answer] > steps.min():
-        return False, f"episode {answer} lasted {steps[answer]} steps; one is shorter"
+        return wrong(f"episode {answer} lasted {steps[answer]} steps; one is shorter",
+                     hint="episodes are numbered from 0 in the order of `rows`; compare their \"steps\"",
+                     answer=f"episode {int(np.argmin(steps))} ({steps.min()} steps)")
     return True, f"episode {answer}: {steps[answer]} steps, the shortest"

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_number
+from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_number, wrong
 
 
 @exercise_check
@@ -17,7 +17,10 @@ def check_ex_06_1(answer, explored: dict):
         return False, f"{answer!r}: answer one of {sorted(explored)}"
     best = max(float(np.mean(v)) for v in explored.values())
     if float(np.mean(explored[answer])) < best:
-        return False, f"{answer} explored {np.mean(explored[answer]):.1f} m² on average; another file explored {best:.1f}"
+        name = max(explored, key=lambda n: float(np.mean(explored[n])))
+        return wrong(f"{answer} explored {np.mean(explored[answer]):.1f} m² on average; another file explored more",
+                     hint="compare the three means printed above (max over ex1 by each file's mean)",
+                     answer=f"{name} ({best:.1f} m² on average)")
     return True, f"{answer}: {best:.1f} m² on average"
 
 
@@ -28,8 +31,14 @@ def check_ex_06_2(answer, test_runs: dict):
         return False, NOT_DONE
     episodes = [row for runs in test_runs.values() for rows in runs for row in rows]
     expected = float(np.corrcoef([r["steps"] for r in episodes], [r["explored_m2"] for r in episodes])[0, 1])
-    if not is_number(answer) or abs(answer - expected) > 1e-6:
-        return False, f"{answer!r} is not the correlation over the {len(episodes)} episodes"
+    if not is_number(answer):
+        return False, f"{answer!r} is not one number (np.corrcoef gives a matrix: take its [0, 1])"
+    if not -1 <= answer <= 1:
+        return False, f"{answer!r} is not a correlation (one number in [-1, 1])"
+    if abs(answer - expected) > 1e-6:
+        return wrong(f"{answer!r} is not the correlation over the {len(episodes)} episodes",
+                     hint="every test episode of both rewards and all seeds, one list of steps and one of explored_m2",
+                     answer=f"{expected:.4f}")
     return True, f"{expected:.2f} over {len(episodes)} episodes"
 
 
@@ -41,10 +50,16 @@ def check_ex_06_3(answer, report: dict, baseline_names, map_name: str = "real/tb
     best_name, decided = answer
     rows = [r for r in report["rows"] if r["map"] == map_name and r["policy"] in baseline_names]
     expected = max(rows, key=lambda r: r["explored_m2_mean"])["policy"]
-    if best_name != expected:
-        return False, f"{best_name!r} is not the baseline that explored the most on {map_name}"
+    if not isinstance(decided, (bool, np.bool_)):
+        return False, f"the second part, {decided!r}, is not True or False"
     c = next(c for c in report["comparisons"] if c["map"] == map_name and c["a"] == "curiosity" and c["b"] == expected)
-    if decided is not bool(c["decided"]):
-        return False, (f"curiosity − {expected}: {c['diff_m2']:+.1f} m² [{c['diff_ci_low']:+.1f}, "
-                       f"{c['diff_ci_high']:+.1f}]: look at whether the interval holds 0")
+    answer_text = (f"{expected}; curiosity − {expected}: {c['diff_m2']:+.1f} m² [{c['diff_ci_low']:+.1f}, "
+                   f"{c['diff_ci_high']:+.1f}], {'decided' if c['decided'] else 'not decided'}")
+    if best_name != expected:
+        return wrong(f"{best_name!r} is not the baseline that explored the most on {map_name}",
+                     hint=f"among the baselines' rows of {map_name}, the largest explored_m2_mean", answer=answer_text)
+    if bool(decided) is not bool(c["decided"]):
+        return wrong(f"the baseline is right; whether curiosity − {expected} is decided is not",
+                     hint="find the comparison's interval in the table: decided means the interval does not hold 0",
+                     answer=answer_text)
     return True, f"{expected}; curiosity − {expected} is {'decided' if c['decided'] else 'not decided'}"

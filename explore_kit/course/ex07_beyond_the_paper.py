@@ -9,7 +9,7 @@ from typing import Callable
 import numpy as np
 import torch
 
-from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_number
+from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_number, wrong
 
 
 @exercise_check
@@ -26,10 +26,16 @@ def check_ex_07_1(my_rnd_reward: Callable, rnd, next_obs):
     expected = rnd.errors(next_obs).numpy().astype(np.float64)
     if answer.shape != expected.shape:
         return False, f"one reward per transition: expected shape {expected.shape}, got {answer.shape}"
+    if not np.all(np.isfinite(answer)):
+        return False, "some of its rewards are NaN or infinite"
     if not np.allclose(answer, expected, rtol=1e-4, atol=1e-9):
         worst = int(np.argmax(np.abs(answer - expected)))
-        return False, (f"transition {worst}: yours {answer[worst]:.3g}, RND.errors {expected[worst]:.3g} "
-                       f"(mean or sum? over which axis?)")
+        ratio = float(np.nanmedian(answer / np.where(expected == 0, np.nan, expected)))
+        why = (f" (about {ratio:.0f} times RND's: a sum where RND takes a mean?)" if ratio > 1.5 else
+               " (mean or sum? of what, squared? over which axis?)")
+        return wrong(f"transition {worst}: yours is {answer[worst]:.3g}, not RND.errors'{why}",
+                     hint="per transition (row): the mean over the output features of (f_out - g_out) squared",
+                     answer="((f_out - g_out) ** 2).mean(axis=1)")
     return True, f"equal to RND.errors on all {len(expected)} transitions (mean {expected.mean():.3g})"
 
 
@@ -48,9 +54,14 @@ def check_ex_07_2(my_bonus: Callable, cases=((0.01, 10.0, 0.99), (0.02, 100.0, 0
         if answer is None:
             return False, NOT_DONE
         expected = discounted_bonus(r_int, scale, gamma)
-        if not is_number(answer) or not math.isclose(answer, expected, rel_tol=1e-3):
-            return False, (f"r_int={r_int}, scale={scale}, gamma={gamma}: yours {answer!r}, the sum "
-                           f"of gamma^t * scale * r_int over 20,000 steps is {expected:.3f}")
+        if not is_number(answer):
+            return False, f"r_int={r_int}, scale={scale}, gamma={gamma}: {answer!r} is not a number"
+        if not math.isclose(answer, expected, rel_tol=1e-3):
+            return wrong(f"r_int={r_int}, scale={scale}, gamma={gamma}: yours {answer!r} is not the sum of "
+                         f"gamma^t * scale * r_int over an endless life (it is "
+                         + ("smaller" if answer > expected else "larger") + ")",
+                         hint="a geometric series: sum over t of gamma^t is 1 / (1 - gamma)",
+                         answer="scale * r_int / (1 - gamma)")
     return True, f"for the paper's 0.01 per step, scale 10, gamma 0.99: {discounted_bonus(0.01, 10, 0.99):.2f}"
 
 
@@ -61,13 +72,20 @@ def check_ex_07_3(answer, table, map_name: str = "map2", baseline: str = "reflex
     if answer is None or not isinstance(answer, (tuple, list)) or len(answer) != 2 or None in answer:
         return False, NOT_DONE
     arm, decided = answer
+    if not isinstance(decided, (bool, np.bool_)):
+        return False, f"the second part, {decided!r}, is not True or False"
     lines = [t for t in table if t["map"] == map_name and t["iqm_m2"] is not None]
     best = max(lines, key=lambda t: t["iqm_m2"])
-    if arm != best["arm"]:
-        return False, f"{arm!r} is not the arm with the highest IQM on {map_name}"
     diff, low, high = best[f"diff_over_{baseline}"]
-    if decided is not bool(best[f"decided_over_{baseline}"]):
-        return False, (f"{arm} − {baseline}: {diff:+.1f} m² [{low:+.1f}, {high:+.1f}]: look at whether "
-                       f"the interval holds 0")
+    is_decided = bool(best[f"decided_over_{baseline}"])
+    answer_text = (f"{best['arm']}; {best['arm']} − {baseline} = {diff:+.1f} m² [{low:+.1f}, {high:+.1f}], "
+                   f"{'decided' if is_decided else 'not decided'}")
+    if arm != best["arm"]:
+        return wrong(f"{arm!r} is not the arm with the highest IQM on {map_name}",
+                     hint=f"the study's table, rows of {map_name}: the largest iqm_m2", answer=answer_text)
+    if bool(decided) is not is_decided:
+        return wrong(f"the arm is right; whether {arm} − {baseline} is decided is not",
+                     hint=f"the interval of diff_over_{baseline}: decided means it does not hold 0",
+                     answer=answer_text)
     return True, (f"{arm}; {arm} − {baseline} = {diff:+.1f} m² [{low:+.1f}, {high:+.1f}] is "
                   f"{'decided' if decided else 'not decided'}")

@@ -3,17 +3,22 @@
 Every exercise of `notebooks/NN_*.ipynb` is checked by one function of that notebook's module
 (`explore_kit.course.ex00_quickstart` ... `ex07_beyond_the_paper`), and named here,
 `check_ex_NN_K(answer, ...)`, which looks at the student's own answer (a value, a function,
-a policy) and at the data the notebook computed, and returns `(passed, message)`. A check never
+a policy) and at the data the notebook computed, and returns a `Verdict`, `(passed, message)`
+with a deeper hint and the answer beside it: a failed try's message says what is wrong, never
+what is right; the hint comes from the second failed try on, the answer only from
+`show_answer("NN.K")` (which the grade then counts as shown). A check never
 raises: an unchanged stub (None, or a function that raises NotImplementedError) and an answer
 that crashes are reported as a failed exercise, so a notebook with every exercise undone still
-runs top to bottom. `tests/test_exercises.py` feeds every check trivial answers (the stub,
-`return 1`, a constant) and asserts that they fail, and the reference answers, which must pass.
+runs top to bottom. `tests/test_exercises.py` feeds every check trivial and nonsense answers
+(the stub, `return 1`, a constant, the right quantity in the wrong form) and asserts that they
+fail, and the reference answers, which must pass.
 
 In a notebook:
 
     EX = exercises.Scoreboard("01", count=4)
     EX.check(1, exercises.check_ex_01_1, turn_deg_per_step, robot, env_cfg, left_turn)
     ...
+    exercises.show_answer("01.1")   # only when stuck
     EX.report()        # the last cell: "k of n exercises passed"
 
 The checks compare with what the simulator or the library measures, not with a copy of the
@@ -22,7 +27,8 @@ answer, wherever that is possible.
 
 from __future__ import annotations
 
-from explore_kit.course.scoreboard import NOT_DONE, Scoreboard, exercise_check  # noqa: F401
+from explore_kit.course.scoreboard import (NOT_DONE, Scoreboard, Verdict, exercise_check,  # noqa: F401
+                                           graded_results, show_answer)
 from explore_kit.course.ex00_quickstart import check_ex_00_1, check_ex_00_2, check_ex_00_3  # noqa: F401
 from explore_kit.course.ex01_environment import (measured_turn_deg, check_ex_01_1, check_ex_01_2,  # noqa: F401
                                                  check_ex_01_3, spin_area_from_start, check_ex_01_4)
@@ -37,4 +43,4 @@ from explore_kit.course.ex06_generalization import check_ex_06_1, check_ex_06_2,
 from explore_kit.course.ex07_beyond_the_paper import (check_ex_07_1, discounted_bonus, check_ex_07_2,  # noqa: F401
                                                       check_ex_07_3)
 
-__all__ = ["Scoreboard", "NOT_DONE"]
+__all__ = ["Scoreboard", "NOT_DONE", "Verdict", "show_answer", "graded_results"]

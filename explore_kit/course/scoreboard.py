@@ -81,7 +81,7 @@ class Scoreboard:
         self.notebook, self.count = str(notebook), int(count)
         self.results: dict[int, Verdict] = {}
         self.tries: dict[int, int] = {}
-        self.shown: set[int] = set()     # exercises whose answer was shown
+        self.shown: set[int] = set()     # exercises whose answer was shown before they passed
         _BOARDS[self.notebook] = self
 
     def check(self, number: int, check: Callable, *args, **kwargs) -> bool:
@@ -100,12 +100,13 @@ class Scoreboard:
         return verdict.passed
 
     def show_answer(self, number: int) -> str:
-        """Print and return exercise `number`'s answer, and remember that it was shown."""
+        """Print and return exercise `number`'s answer, and remember it if the exercise has not
+        passed yet (the grade then scores it 0)."""
         verdict = self.results.get(int(number))
         text = verdict.answer if verdict is not None and verdict.answer else None
         if text is None:
             text = NO_ANSWER if verdict is None else "this check has no answer to show: its messages say all"
-        else:
+        elif not verdict.passed:   # shown before it passed: the grade scores it 0
             self.shown.add(int(number))
         print(f"Exercise {self.notebook}.{number}, the answer: {text}")
         return text

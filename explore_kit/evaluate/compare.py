@@ -1,8 +1,9 @@
 """Every policy from the same fixed starts of each map, with intervals (`explore-kit compare`).
 
-A policy is a baseline name (random, spin, reflex, wall, frontier), a saved Q-network (.pt),
-or a folder of training runs, which stands for the best policies of its runs grouped by
-reward (`results` -> "curiosity" over its seeds and "extrinsic" over its seeds).
+A policy is a baseline name (random, spin, reflex, wall, frontier), a saved Q-network or learned
+explorer (.pt), or a folder of training runs, which stands for the best policies of its runs
+grouped by reward (`results` -> "curiosity" over its seeds and "extrinsic" over its seeds;
+`results/explorer` -> "explorer" over its seeds).
 
 For each map and policy the report gives the mean explored area [m²] with a 95 % interval.
 For a group of runs the interval resamples both the training seeds and the start poses
@@ -36,7 +37,7 @@ from explore_kit.evaluate.intervals import (decided, holm_adjusted, iqm, stratif
                                             two_way_difference_test, two_way_mean_ci,
                                             two_way_probability_of_improvement)
 from explore_kit.evaluate.protocol import run_on_starts
-from explore_kit.learn.policies import load_q_policy
+from explore_kit.learn.policies import load_any_policy
 from explore_kit.learn.runtime import set_torch_for_small_nets
 from explore_kit.store.logs import format_row
 from explore_kit.world.episodes import MILESTONES
@@ -67,9 +68,9 @@ class PolicySpec:
 
 
 def check_policy_file(path, config: EnvConfig) -> None:
-    """ValueError in one sentence if `path` holds no Q-network of this env's sizes (one input
-    per beam, 3 actions) with finite weights (`agent.load_policy` checks)."""
-    load_q_policy(path, n_beams=config.n_beams)  # one scan, or k stacked (TrainConfig.memory)
+    """ValueError in one sentence if `path` holds neither a Q-network of this env's sizes (one
+    input per beam, 3 actions) nor a learned explorer for its scans, with finite weights."""
+    load_any_policy(path, config)  # Q: one scan or k stacked (TrainConfig.memory); or an explorer
 
 
 def _runs_by_reward(folder: Path, file_name: str) -> dict[str, list[str]]:
@@ -130,7 +131,7 @@ def expand_policies(specs, config: EnvConfig | None = None, file_name: str = "be
 def _make_policy(spec: PolicySpec, file_index: int, config: EnvConfig):
     if spec.baseline is not None:
         return make_baseline(spec.baseline, config)
-    return load_q_policy(spec.files[file_index], n_beams=config.n_beams, name=spec.label)
+    return load_any_policy(spec.files[file_index], config, name=spec.label)
 
 
 def _run_chunk(task):

@@ -94,6 +94,9 @@ def load_policy(path, n_inputs: int | None = 200, n_actions: int | None = 3,
     infinite weights.
     """
     state = read_checkpoint(path)
+    if isinstance(state, dict) and state.get("kind") == "explorer":
+        raise ValueError(f"Checkpoint {path} holds a learned explorer, not a Q-network of the "
+                         f"paper: test it with 'explore-kit compare --policies {path}'.")
     if isinstance(state, dict) and "online" in state:
         state = state["online"]
     sizes = q_network_sizes(state, f"Checkpoint {path}")

@@ -6,6 +6,8 @@ tested like every other explorer.
   episode itself, oldest first, k x n_beams ranges.
 - `q_policy`, `load_q_policy`: the right one of the two for a net, or for a saved file (k
   read from the net's input size).
+- `load_any_policy`: a saved file of either kind, a Q-network or a learned explorer
+  (`explorer_policy.ExplorerPolicy`), as a Policy.
 """
 
 from __future__ import annotations
@@ -70,3 +72,17 @@ def load_q_policy(path, n_beams: int = 200, name: str = "q-network") -> Policy:
     if net.n_inputs % n_beams:
         load_policy(path, n_inputs=n_beams)  # raises load_policy's sentence about the inputs
     return q_policy(net, n_beams, name)
+
+
+def load_any_policy(path, config=None, name: str = "policy") -> Policy:
+    """The policy saved in `path`, a Q-network (`load_q_policy`) or a learned explorer
+    (`explorer_policy.load_explorer_policy`), for an env of `config` (EnvConfig; default
+    EnvConfig()). Their errors, in one sentence, for a file that is neither or does not fit."""
+    from explore_kit.config import EnvConfig
+    from explore_kit.learn.explorer_net import is_explorer_file
+    from explore_kit.learn.explorer_policy import load_explorer_policy
+
+    config = config if config is not None else EnvConfig()
+    if is_explorer_file(path):
+        return load_explorer_policy(path, config, name)
+    return load_q_policy(path, n_beams=config.n_beams, name=name)

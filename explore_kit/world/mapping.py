@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from numba import njit
+
 from explore_kit.config import EnvConfig
 from explore_kit.world.maps import world_to_cell
 from explore_kit.world.sim import FORWARD, LEFT, beam_angles_rad, beam_endpoints, read_robot_spec, robot_urdf_path
@@ -145,12 +147,14 @@ class ExplorationGrid:
         self.grow_m = grow_m
         # Distances sampled along every beam, every half cell.
         self._samples = np.arange(0.0, self.max_range_m, resolution_m / 2)
-        self.state = np.full((0, 0), UNKNOWN, dtype=np.int8)
-        self.origin_m = (0.0, 0.0)
+        self.reset()
 
     def reset(self) -> None:
         """Forget everything (a new episode)."""
         self.state = np.full((0, 0), UNKNOWN, dtype=np.int8)
+        self.visited = np.zeros((0, 0), dtype=np.bool_)
+        """Cells the robot has been on (`mark_visited`), the shape of `state`."""
+        self.origin_m = (0.0, 0.0)
 
     # coordinates
 
@@ -170,17 +174,23 @@ class ExplorationGrid:
         if self.state.size == 0:  # first scan: a square around the first pose
             side = math.ceil(2 * (reach + self.grow_m) / self.resolution_m)
             self.state = np.full((side, side), UNKNOWN, dtype=np.int8)
+            self.visited = np.zeros((side, side), dtype=np.bool_)
             half = side * self.resolution_m / 2
             self.origin_m = (x - half, y - half)
             return
         rows, cols = self.state.shape
-        (r0, r1), (c0, c1) = self.cell_of([x - reach, x + reach], [y - reach, y + reach])
+        res, (x0, y0) = self.resolution_m, self.origin_m
+        c0, c1 = math.floor((x - reach - x0) / res), math.floor((x + reach - x0) / res)
+        r0, r1 = math.floor((y - reach - y0) / res), math.floor((y + reach - y0) / res)
+        if r0 >= 0 and c0 >= 0 and r1 < rows and c1 < cols:
+            return  # grid_to_cell's floor, on scalars: the grid holds them already
         grow = math.ceil(self.grow_m / self.resolution_m)
         pad_low_r, pad_high_r = (grow - r0 if r0 < 0 else 0), (r1 - rows + 1 + grow if r1 >= rows else 0)
         pad_low_c, pad_high_c = (grow - c0 if c0 < 0 else 0), (c1 - cols + 1 + grow if c1 >= cols else 0)
         if pad_low_r or pad_high_r or pad_low_c or pad_high_c:
-            self.state = np.pad(self.state, ((pad_low_r, pad_high_r), (pad_low_c, pad_high_c)),
-                                constant_values=UNKNOWN)
+            pads = ((pad_low_r, pad_high_r), (pad_low_c, pad_high_c))
+            self.state = np.pad(self.state, pads, constant_values=UNKNOWN)
+            self.visited = np.pad(self.visited, pads, constant_values=False)
             self.origin_m = (self.origin_m[0] - pad_low_c * self.resolution_m,
                              self.origin_m[1] - pad_low_r * self.resolution_m)
 
@@ -188,21 +198,23 @@ class ExplorationGrid:
 
     def update(self, pose, ranges: np.ndarray) -> None:
         """Add one scan: `ranges` (n_beams,) as fractions of the maximum range, taken from
-        `pose` = (x [m], y [m], heading [rad]), the LiDAR's position."""
+        `pose` = (x [m], y [m], heading [rad]), the LiDAR's position.
+
+        Free: every cell a sample (every half cell along a beam) short of the beam's end falls
+        in, unless it is a wall. Occupied: the cell of each hit, nudged 1 mm into the wall (a
+        beam that hits nothing reads exactly 1.0). `mark_scan` does it, a compiled loop."""
         self._cover(pose[0], pose[1])
-        dist = np.asarray(ranges, dtype=np.float64) * self.max_range_m
-        # Free: every sample short of the beam's end.
-        along = self._samples[None, :]
-        passed = along < dist[:, None]
-        fx, fy = beam_endpoints(pose, self.beam_angles[:, None], along)
-        row, col = self.cell_of(fx[passed], fy[passed])
-        not_wall = self.state[row, col] != OCCUPIED
-        self.state[row[not_wall], col[not_wall]] = FREE
-        # Occupied: the cell of each hit, nudged 1 mm into the wall (a beam that hits
-        # nothing reads exactly 1.0).
-        hit = ranges < 1.0
-        row, col = self.cell_of(*beam_endpoints(pose, self.beam_angles[hit], dist[hit] + 1e-3))
-        self.state[row, col] = OCCUPIED
+        angles = pose[2] + self.beam_angles
+        mark_scan(self.state, self.origin_m[0], self.origin_m[1], self.resolution_m,
+                  float(pose[0]), float(pose[1]), np.cos(angles), np.sin(angles),
+                  np.asarray(ranges, dtype=np.float64) * self.max_range_m, self._samples,
+                  self.max_range_m)
+
+    def mark_visited(self, x: float, y: float, radius_m: float) -> None:
+        """Mark the cells whose centres lie within `radius_m` [m] of (x, y) [m] as visited
+        (where the robot has been); the grid must already hold them (`update` first)."""
+        mark_disc(self.visited, self.origin_m[0], self.origin_m[1], self.resolution_m,
+                  float(x), float(y), float(radius_m))
 
     def occupied_points(self, x: float, y: float, radius_m: float) -> np.ndarray:
         """World centres (n, 2) [m] of the occupied cells within `radius_m` of (x, y) (a square)."""
@@ -215,3 +227,46 @@ class ExplorationGrid:
     def known_area_m2(self) -> float:
         """Area [m²] of the cells known to be free."""
         return float(np.count_nonzero(self.state == FREE)) * self.resolution_m**2
+
+
+# --- the compiled loops -------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def mark_scan(state, x0, y0, res, x, y, cos_b, sin_b, dist_m, samples_m, max_range_m):
+    """`ExplorationGrid.update`'s marking: for beam b (world direction cos_b[b], sin_b[b],
+    length dist_m[b] [m]) every sample distance samples_m [m] short of its end marks its cell
+    FREE unless OCCUPIED; then every beam shorter than the maximum range marks the cell 1 mm
+    past its end OCCUPIED (max_range_m [m]: a beam that long hit nothing). Cells: floor((x - x0) / res) as `grid_to_cell` rounds."""
+    n_rows, n_cols = state.shape
+    for b in range(cos_b.size):
+        for k in range(samples_m.size):
+            along = samples_m[k]
+            if not along < dist_m[b]:
+                break
+            u = (x + along * cos_b[b] - x0) / res
+            v = (y + along * sin_b[b] - y0) / res
+            # floor as int(): exact for u, v >= 0; a point left of the grid stays outside it
+            col = int(u) if u >= 0.0 else -1
+            row = int(v) if v >= 0.0 else -1
+            if 0 <= row < n_rows and 0 <= col < n_cols and state[row, col] != OCCUPIED:
+                state[row, col] = FREE
+    for b in range(cos_b.size):
+        if dist_m[b] < max_range_m:
+            d = dist_m[b] + 1e-3
+            col = int(np.floor((x + d * cos_b[b] - x0) / res))
+            row = int(np.floor((y + d * sin_b[b] - y0) / res))
+            state[row, col] = OCCUPIED
+
+
+@njit(cache=True)
+def mark_disc(mask, x0, y0, res, x, y, radius_m):
+    """Set mask[row, col] for every cell whose centre lies within radius_m [m] of (x, y) [m]."""
+    n_rows, n_cols = mask.shape
+    reach = int(np.ceil(radius_m / res)) + 1
+    c0, r0 = int(np.floor((x - x0) / res)), int(np.floor((y - y0) / res))
+    for row in range(max(r0 - reach, 0), min(r0 + reach + 1, n_rows)):
+        for col in range(max(c0 - reach, 0), min(c0 + reach + 1, n_cols)):
+            dx, dy = x0 + (col + 0.5) * res - x, y0 + (row + 0.5) * res - y
+            if dx * dx + dy * dy <= radius_m * radius_m:
+                mask[row, col] = True

@@ -15,7 +15,7 @@ import numpy as np
 
 from explore_kit import __version__
 from explore_kit import cli_arguments as arguments
-from explore_kit import cli_worlds
+from explore_kit import cli_course, cli_explorer, cli_grade, cli_worlds
 from explore_kit.config import paper
 from explore_kit.config import SIMS, default_sim
 from explore_kit.config import quick as quick_preset
@@ -414,6 +414,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=_cmd_demo)
 
     cli_worlds.add_parsers(sub, TEST_MAPS, BASELINE_NAMES)
+    cli_grade.add_parsers(sub)
+    cli_course.add_parsers(sub)
+    cli_explorer.add_parsers(sub)
     return parser
 
 

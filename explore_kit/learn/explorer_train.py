@@ -66,11 +66,12 @@ class ExplorerTrainConfig:
     """Validation maps: the first valid seeds of VALIDATION_SEEDS."""
     validate_every: int = 20
     """Rollouts between validations."""
-    collision_penalty_m2: float = 10.0
-    """Reward lost on a collision [m² of exploring]."""
+    collision_penalty_m2: float = 0.5
+    """Reward lost on a collision [m² of exploring], beside the episode's end. With 10 (and the
+    entropy bonus at 0.01) PPO settled on spinning within 250 k steps: 16.6 m², no collision."""
     hidden: tuple[int, ...] = (128, 128)
     seed: int = 0
-    ppo: PPOSettings = field(default_factory=PPOSettings)
+    ppo: PPOSettings = field(default_factory=lambda: PPOSettings(entropy_coef=0.03))
     view: ViewSpec = field(default_factory=ViewSpec)
 
     def to_dict(self) -> dict:

@@ -12,9 +12,9 @@ pip evaluates environment markers (`; sys_platform == 'win32'`) for the machine 
 for `--platform` (from Linux, torch's Windows wheel would ask for Linux's CUDA wheels and
 colorama would be left out); so pip runs here with the markers of TAG (`_PIP_FOR_PLATFORM`),
 and the wheels it fetched are then walked again with TAG's markers (`needed`): a wheelhouse
-that misses one of them is refused, not written.
+that misses one of them is an error, and gets no README.txt.
 
-Sizes are in bytes unless named `_mb` (10**6 bytes); times in seconds.
+Sizes are in bytes, times in seconds.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ KIT = "explore_kit"
 LAB_EXTRA = "lab"
 EXAMPLE_TAGS = ("manylinux_2_28_x86_64", "manylinux_2_28_aarch64", "macosx_14_0_arm64", "win_amd64")
 """The four platforms docs/install.md gives a route for, as wheel platform tags (macOS 14:
-torch's macOS wheels since 2.9 are tagged macosx_14_0_arm64, so an older tag finds none)."""
+torch 2.13.0's macOS wheel is tagged macosx_14_0_arm64, and macosx_13_0_arm64 finds none)."""
 
 _TAG = re.compile(r"^(?:manylinux_2_(?P<glibc>\d+)_(?P<linux>x86_64|aarch64)"
                   r"|manylinux2014_(?P<legacy>x86_64|aarch64)"
@@ -50,7 +50,7 @@ from pip._internal.cli.main import main
 sys.exit(main(sys.argv[2:]))
 """
 """pip, run with `default_environment` (the machine's marker values, which pip's resolver reads)
-replaced by the target platform's: the one way to make pip's own resolver read TAG's markers."""
+replaced by the target platform's, so that pip's own resolver reads TAG's markers."""
 
 
 def check_platform(tag: str) -> str:

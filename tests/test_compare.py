@@ -140,3 +140,13 @@ def test_make_start_set_asked_for_more_than_a_map_has_room_for_says_how_many_or_
     with pytest.raises(ValueError, match="has room for only 4 start poses"):
         make_start_set(occ, 50, 1, 0.45)
     assert make_start_set(occ, 50, 1, 0.45, at_most=True).shape == (4, 3)
+
+
+def test_a_folder_of_maps_stands_for_its_map_files(tmp_path):
+    from explore_kit.evaluate.compare import expand_maps
+
+    (tmp_path / "b.yaml").write_text(""), (tmp_path / "a.yaml").write_text(""), (tmp_path / "x.csv").write_text("")
+    assert expand_maps(["map2", str(tmp_path)]) == ["map2", str(tmp_path / "a.yaml"), str(tmp_path / "b.yaml")]
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="holds no map files"):
+        expand_maps([str(tmp_path / "empty")])

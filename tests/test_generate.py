@@ -7,6 +7,7 @@ checks every map it returns); the kit's own, slower reach checks (the widest-pat
 
 import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -176,3 +177,13 @@ def test_cli_refusals(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         cli.main(["generate-map", "--seed", "-1", "--out", str(bad)])
     assert exit_.value.code != 0
+
+
+def test_the_held_out_map_files_are_their_seeds_maps():
+    folder = Path(__file__).resolve().parents[1] / "maps" / "heldout"
+    files = sorted(folder.glob("gen-*.yaml"))
+    assert len(files) == 20
+    for path in files:
+        seed = int(path.stem.split("-")[1])
+        assert gen.seed_split(seed) == "test"
+        assert map_files.same_map(load_map(str(path)), gen.generate(seed)), path.name

@@ -125,6 +125,22 @@ def expand_policies(specs, config: EnvConfig | None = None, file_name: str = "be
     return out
 
 
+def expand_maps(words) -> list[str]:
+    """The --maps words with each folder replaced by the map files (*.yaml) in it, sorted;
+    ValueError in one sentence for a folder that holds none."""
+    out = []
+    for word in words:
+        folder = Path(word)
+        if folder.is_dir():
+            files = sorted(str(p) for p in folder.glob("*.yaml"))
+            if not files:
+                raise ValueError(f"Folder '{folder}' holds no map files (*.yaml).")
+            out.extend(files)
+        else:
+            out.append(word)
+    return out
+
+
 # --- running ----------------------------------------------------------------------------------
 
 

@@ -8,7 +8,7 @@ tables) and `explore_kit.show.compare_figures` (the figures).
 from __future__ import annotations
 
 from explore_kit.config import EnvConfig
-from explore_kit.evaluate.compare import expand_policies, report, run_compare
+from explore_kit.evaluate.compare import expand_maps, expand_policies, report, run_compare
 from explore_kit.show.compare_figures import write_report
 
 
@@ -22,6 +22,7 @@ def compare(policies, maps, episodes: int = 50, out_dir=None, config: EnvConfig 
     if not list(maps):
         raise ValueError("--maps names no map: give map names or YAML paths, comma-separated "
                          "(e.g. map2,real/tb3_sandbox).")
+    maps = expand_maps(maps)
     specs = expand_policies(policies, config)
     outcomes = run_compare(specs, maps, episodes, config, jobs, progress)
     result = report(outcomes, specs, maps, config)

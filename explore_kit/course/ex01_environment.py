@@ -136,11 +136,12 @@ def spin_area_from_start(map_name: str = "map1", seed: int = 0) -> float:
 
 
 @exercise_check
-def check_ex_01_4(hand_env, min_steps: int = 100, margin_m2: float = 10.0):
-    """Driving by hand: at least `min_steps` steps and `margin_m2` more than spinning sees."""
+def check_ex_01_4(hand_env, min_steps: int = 100, margin_m2: float = 10.0, demo_steps: int = 1):
+    """Driving by hand: at least `min_steps` steps and `margin_m2` more than spinning sees. No
+    more than the notebook's own `demo_steps` (its one demonstration press) is not attempted."""
     spin = spin_area_from_start("map1")
     steps, area = hand_env.steps, hand_env.coverage.area_m2
-    if steps == 0:
+    if steps <= demo_steps:
         return False, NOT_DONE
     drive = ("on while the way ahead is clear, else turn to the roomier side (exercises.explorer does "
              f"this from code); at least {min_steps} steps and {margin_m2:g} m² more than spinning")

@@ -8,6 +8,8 @@ these tests with small hand-made data of the same shape."""
 import math
 
 import numpy as np
+
+from explore_kit.world.map_view import crop_cell_of
 import pytest
 import torch
 
@@ -225,6 +227,15 @@ CASES = {
     "07_3": (lambda a: ex.check_ex_07_3(a, STUDY_TABLE), ("coverage", False),
              [None, (None, None), (1, 1), ("rnd", False), ("coverage", True), ("coverage", "False"),
               ("extrinsic", False), "coverage"]),
+    "08_1": (ex.check_ex_08_1, crop_cell_of,
+             [None, stub, lambda p, pose, s, k: (0, 0), lambda p, pose, s, k: None,
+              lambda p, pose, s, k: crop_cell_of(p, (pose[0], pose[1], 0.0), s, k),
+              lambda p, pose, s, k: (lambda c: c and (c[1], c[0]))(crop_cell_of(p, pose, s, k)),
+              lambda p, pose, s, k: crop_cell_of(p, pose, s, 2 * k)]),
+    "08_2": (ex.check_ex_08_2, lambda b, a, c, cell, p: (a - b) * cell - np.where(c, p, 0.0),
+             [None, stub, lambda b, a, c, cell, p: 1.0, lambda b, a, c, cell, p: a * cell,
+              lambda b, a, c, cell, p: (a - b) * cell, lambda b, a, c, cell, p: (a - b) * cell + np.where(c, p, 0.0),
+              lambda b, a, c, cell, p: a - b - np.where(c, p, 0.0), lambda b, a, c, cell, p: np.zeros(len(a))]),
 }
 TRIVIAL = [(name, i) for name, (_, _, trivials) in CASES.items() for i in range(len(trivials))]
 

@@ -119,3 +119,31 @@ def test_a_map_too_large_for_the_training_grids_is_refused():
     occ = generate(0)
     with pytest.raises(ValueError, match=f"Map 'gen-0' is .* m, more than the 8 x 8 m"):
         views.reset([0], np.array([occ.start]), [occ])
+
+
+def test_crop_cell_of_finds_the_cell_fill_crops_fills():
+    # A visited patch of 5 x 5 grid cells (0.5 m) on an empty grid always catches a sub-sample
+    # (every 0.25 m at 1 m crop cells), and lights only the crop cells around the one
+    # crop_cell_of names for its centre.
+    from explore_kit.world.map_view import crop_cell_of, fill_crops
+
+    rng = np.random.default_rng(5)
+    state = np.full((200, 200), -1, dtype=np.int8)
+    checked = 0
+    for _ in range(60):
+        pose = (float(rng.uniform(8, 12)), float(rng.uniform(8, 12)), float(rng.uniform(-np.pi, np.pi)))
+        row, col = (int(v) for v in rng.integers(40, 160, size=2))
+        visited = np.zeros_like(state, dtype=np.bool_)
+        visited[row - 2:row + 3, col - 2:col + 3] = True
+        centre = ((col + 0.5) * 0.1, (row + 0.5) * 0.1)
+        out = np.zeros((1, 3, 16, 16), dtype=np.float32)
+        fill_crops(state, visited, 0.0, 0.0, 0.1, pose[0], pose[1], np.cos(pose[2]), np.sin(pose[2]),
+                   np.array([1.0]), np.array([4]), out)
+        cell = crop_cell_of(centre, pose, 1.0, 16)
+        lit = [tuple(int(v) for v in ij) for ij in np.argwhere(out[0, 2] > 0)]
+        if cell is None or min(cell) < 1 or max(cell) > 14:
+            continue  # near the crop's edge the patch may fall outside
+        assert lit and all(abs(i - cell[0]) <= 1 and abs(j - cell[1]) <= 1 for i, j in lit)
+        assert cell in lit or len(lit) > 1
+        checked += 1
+    assert checked >= 20

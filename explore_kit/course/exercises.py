@@ -1,7 +1,7 @@
 """The checks of the notebooks' exercises, and the scoreboard that counts them.
 
 Every exercise of `notebooks/NN_*.ipynb` is checked by one function of that notebook's module
-(`explore_kit.course.ex00_quickstart` ... `ex07_beyond_the_paper`), and named here,
+(`explore_kit.course.ex00_quickstart` ... `ex08_explorer`), and named here,
 `check_ex_NN_K(answer, ...)`, which looks at the student's own answer (a value, a function,
 a policy) and at the data the notebook computed, and returns a `Verdict`, `(passed, message)`
 with a deeper hint and the answer beside it: a failed try's message says what is wrong, never
@@ -42,5 +42,6 @@ from explore_kit.course.ex05_training import (check_ex_05_1, check_ex_05_2, chec
 from explore_kit.course.ex06_generalization import check_ex_06_1, check_ex_06_2, check_ex_06_3  # noqa: F401
 from explore_kit.course.ex07_beyond_the_paper import (check_ex_07_1, discounted_bonus, check_ex_07_2,  # noqa: F401
                                                       check_ex_07_3)
+from explore_kit.course.ex08_explorer import check_ex_08_1, check_ex_08_2  # noqa: F401
 
 __all__ = ["Scoreboard", "NOT_DONE", "Verdict", "show_answer", "graded_results"]

@@ -93,6 +93,15 @@ class ExplorerTrainConfig:
         return math.ceil(self.total_steps / (self.n_envs * self.rollout_steps))
 
 
+def step_reward(seen_before: np.ndarray, seen_after: np.ndarray, collided: np.ndarray,
+                cell_m2: float, collision_penalty_m2: float) -> np.ndarray:
+    """The explorer's reward of one step for every robot [m²]: the area it saw for the first
+    time, (seen_after - seen_before) cells of cell_m2 [m²] each, less collision_penalty_m2
+    where it collided (the episode ends there)."""
+    gained = (np.asarray(seen_after) - np.asarray(seen_before)) * cell_m2
+    return gained - np.where(np.asarray(collided), collision_penalty_m2, 0.0)
+
+
 def valid_maps(seeds, count: int) -> list:
     """The first `count` generated maps of `seeds` (a seed that gives no valid map is skipped)."""
     maps = []
@@ -187,8 +196,8 @@ class ExplorerTrainer:
             self.world.step(actions[t])
             self.steps += 1
             collided = self.world.collided.copy()
-            rewards[t] = (self.world.n_seen - before) * self.cell_m2
-            rewards[t][collided] -= cfg.collision_penalty_m2
+            rewards[t] = step_reward(before, self.world.n_seen, collided, self.cell_m2,
+                                     cfg.collision_penalty_m2)
             self.obs = self.views.observe(self.world.ranges, self.world.states[:, :3], actions[t])
             out_of_time = ~collided & (self.steps >= self.env.max_steps)
             if out_of_time.any():  # bootstrap the value of the state the episode stopped in
@@ -243,8 +252,10 @@ class ExplorerTrainer:
 
     # --- the whole run -------------------------------------------------------------------------
 
-    def run(self, progress: bool = True) -> Path:
-        """Train to config.total_steps; returns the run folder (best.pt, last.pt, logs)."""
+    def run(self, progress: bool = True, on_rollout=None) -> Path:
+        """Train to config.total_steps; returns the run folder (best.pt, last.pt, logs).
+        on_rollout(row): called with every train.csv row (a dict), and with every
+        validation.csv row (it has "best"), e.g. to draw the curves live in Rerun."""
         cfg = self.config
         bar = tqdm(total=cfg.rollouts, initial=self.done_rollouts, desc="explorer rollouts",
                    disable=not progress)
@@ -259,20 +270,24 @@ class ExplorerTrainer:
             self.done_rollouts += 1
             elapsed = time.perf_counter() - started
             ended = batch["ended"]
-            self._log("train.csv", TRAIN_COLUMNS, {
-                "rollout": self.done_rollouts, "env_steps": self.env_steps, "episodes": len(ended),
-                "explored_m2": np.mean([e[0] for e in ended]) if ended else float("nan"),
-                "collision_rate": np.mean([e[1] for e in ended]) if ended else float("nan"),
-                **stats, "elapsed_s": elapsed, "steps_per_s": self.env_steps / max(elapsed, 1e-9)})
+            row = {"rollout": self.done_rollouts, "env_steps": self.env_steps, "episodes": len(ended),
+                   "explored_m2": float(np.mean([e[0] for e in ended])) if ended else float("nan"),
+                   "collision_rate": float(np.mean([e[1] for e in ended])) if ended else float("nan"),
+                   **stats, "elapsed_s": elapsed, "steps_per_s": self.env_steps / max(elapsed, 1e-9)}
+            self._log("train.csv", TRAIN_COLUMNS, row)
+            if on_rollout is not None:
+                on_rollout(row)
             if self.done_rollouts % cfg.validate_every == 0 or self.done_rollouts == cfg.rollouts:
                 mean, collisions = self.validate()
                 better = mean > self.best
                 if better:
                     self.best = mean
                     self._save_policy("best.pt")
-                self._log("validation.csv", VALIDATION_COLUMNS, {
-                    "rollout": self.done_rollouts, "env_steps": self.env_steps,
-                    "explored_m2": mean, "collisions": collisions, "best": int(better)})
+                row = {"rollout": self.done_rollouts, "env_steps": self.env_steps,
+                       "explored_m2": mean, "collisions": collisions, "best": int(better)}
+                self._log("validation.csv", VALIDATION_COLUMNS, row)
+                if on_rollout is not None:
+                    on_rollout(row)
             bar.update(1)
         bar.close()
         self.elapsed_s = time.perf_counter() - started

@@ -80,6 +80,17 @@ class ViewSpec:
                              f"cells or more, got scales {self.scales_m} and {self.cells} cells.")
 
 
+def crop_cell_of(point, centre_pose, scale_m: float, cells: int) -> tuple[int, int] | None:
+    """(i, j) of the crop cell (side scale_m [m], a crop of cells x cells) that holds the world
+    point (x, y) [m], for a crop centred on centre_pose (x [m], y [m], heading [rad]): i counts
+    along the heading, j to the left, as `fill_crops` fills them; None outside the crop."""
+    dx, dy = point[0] - centre_pose[0], point[1] - centre_pose[1]
+    c, s = math.cos(centre_pose[2]), math.sin(centre_pose[2])
+    ahead, left = c * dx + s * dy, -s * dx + c * dy          # the point in the robot's frame
+    i, j = math.floor(ahead / scale_m + cells / 2), math.floor(left / scale_m + cells / 2)
+    return (i, j) if 0 <= i < cells and 0 <= j < cells else None
+
+
 class ExplorerView:
     """One robot's observation builder: its grid, visited cells and last actions."""
 

@@ -150,8 +150,8 @@ class ExplorerTrainer:
         self.world = TwinWorld([self.pool[i] for i in self.map_index], self.env, n)
         self.cell_m2 = self.pool[0].resolution_m ** 2
         self.steps = np.zeros(n, dtype=np.int64)
+        self.obs = np.empty((n, self.config.view.size), dtype=np.float32)
         self._restart(np.arange(n))
-        self.obs = self.views.observe(self.world.ranges, self.world.states[:, :3])
 
     def _start_pose(self, robot: int) -> tuple[float, float, float]:
         m = int(self.map_index[robot])
@@ -161,14 +161,11 @@ class ExplorerTrainer:
         return float(x), float(y), float(self.rng.uniform(-math.pi, math.pi))
 
     def _restart(self, robots: np.ndarray) -> None:
+        """New episodes for `robots`: random free starts, empty maps, their first observations."""
         poses = np.array([self._start_pose(int(r)) for r in robots])
         self.world.reset(poses, robots=robots)
         self.steps[robots] = 0
         self.views.reset(robots, poses, [self.pool[self.map_index[r]] for r in robots])
-        self._restarted = robots
-
-    def _observe_restarted(self) -> None:
-        robots = self._restarted
         self.obs[robots] = self.views.observe(self.world.ranges, self.world.states[:, :3],
                                               robots=robots)
 
@@ -209,7 +206,6 @@ class ExplorerTrainer:
                 for r in finished:
                     ended.append((float(self.world.n_seen[r] * self.cell_m2), bool(collided[r])))
                 self._restart(finished)
-                self._observe_restarted()
         _, last_values = self.net(torch.from_numpy(self.obs))
         self.env_steps += t_max * n
         return {"obs": obs, "actions": actions, "log_probs": log_probs, "values": values,

@@ -1,0 +1,118 @@
+"""Each section of a notebook runs on its own: after the set-up cells alone.
+
+A section is a markdown cell whose first line starts with `## ` and the cells after it, up to the
+next such cell; the set-up is every cell before the first section (the title, the imports, the
+quick-mode switch). A lab plan that skips a section must not break a later one, so a name a
+section's code reads must be bound in the set-up or earlier in the same section, never only in
+another section. This is checked from the code (Python's ast), without running it: a name read
+in a cell and bound nowhere before it in the set-up or the section is an error.
+"""
+
+from __future__ import annotations
+
+import ast
+import builtins
+import json
+from pathlib import Path
+
+import pytest
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
+IPYTHON_NAMES = {"display", "get_ipython", "In", "Out", "_"}
+NOT_YET = {"00_quickstart", "01_environment", "02_rl_loop", "03_double_dqn", "04_curiosity",
+           "05_training", "06_generalization", "08_what_it_takes_to_explore"}
+"""Notebooks whose sections still read names from other sections (issue 22, item 6): expected to
+fail, strictly, so that each one leaves this set in the commit that fixes it."""
+
+
+def cell_text(cell: dict) -> str:
+    text = cell["source"] if isinstance(cell["source"], str) else "".join(cell["source"])
+    # IPython magics and shell lines are not Python.
+    return "\n".join(line for line in text.split("\n") if not line.lstrip().startswith(("%", "!")))
+
+
+def sections(notebook: dict) -> list[tuple[str, list[str]]]:
+    """[(title, [code of each code cell])]: the set-up first (title "set-up"), then each `## `
+    section in order."""
+    found: list[tuple[str, list[str]]] = [("set-up", [])]
+    for cell in notebook["cells"]:
+        text = cell_text(cell)
+        if cell["cell_type"] == "markdown" and text.lstrip().startswith("## "):
+            found.append((text.lstrip().split("\n", 1)[0][3:].strip(), []))
+        elif cell["cell_type"] == "code":
+            found[-1][1].append(text)
+    return found
+
+
+def bound_names(tree: ast.AST) -> set[str]:
+    """Every name the code binds anywhere (assignments, loops, imports, defs, arguments,
+    comprehension variables): a deliberately generous set, so that an error is a real one."""
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and isinstance(node.ctx, (ast.Store, ast.Del)):
+            names.add(node.id)
+        elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, ast.arg):
+            names.add(node.arg)
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            names.update((alias.asname or alias.name).split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ExceptHandler) and node.name:
+            names.add(node.name)
+        elif isinstance(node, (ast.Global, ast.Nonlocal)):
+            names.update(node.names)
+        elif isinstance(node, ast.MatchAs) and node.name:
+            names.add(node.name)
+    return names
+
+
+def read_names(tree: ast.AST) -> set[str]:
+    return {node.id for node in ast.walk(tree)
+            if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load)}
+
+
+def names_from_elsewhere(notebook: dict) -> list[str]:
+    """One line per section that reads a name bound neither in the set-up nor earlier in itself:
+    'section title: name, name'. Empty when every section runs after the set-up alone."""
+    parsed = [(title, [ast.parse(code) for code in codes]) for title, codes in sections(notebook)]
+    known = set(dir(builtins)) | IPYTHON_NAMES
+    for tree in parsed[0][1]:
+        known |= bound_names(tree)
+    problems = []
+    for title, trees in parsed[1:]:
+        have, missing = set(known), []
+        for tree in trees:
+            local = bound_names(tree)
+            missing += sorted(read_names(tree) - have - local - set(missing))
+            have |= local
+        if missing:
+            problems.append(f"{title}: {', '.join(missing)}")
+    return problems
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.xfail(strict=True, reason="not yet"))
+                                  if p.stem in NOT_YET else p for p in NOTEBOOKS],
+                         ids=[p.stem for p in NOTEBOOKS])
+def test_each_section_runs_after_the_set_up_alone(path):
+    problems = names_from_elsewhere(json.loads(path.read_text()))
+    assert not problems, (f"{path.name}: these sections read names bound only in another section "
+                          f"(bind them in the set-up or in the section): " + "; ".join(problems))
+
+
+def _notebook(*cells: tuple[str, str]) -> dict:
+    return {"cells": [{"cell_type": kind, "source": text} for kind, text in cells]}
+
+
+def test_the_check_finds_a_name_from_another_section():
+    notebook = _notebook(("code", "import numpy as np\nSEED = 0"),
+                         ("markdown", "## 1. Make it"), ("code", "env = np.zeros(SEED)"),
+                         ("markdown", "## 2. Use it"), ("code", "print(env, len([x for x in env]))"))
+    assert names_from_elsewhere(notebook) == ["2. Use it: env"]
+
+
+def test_the_check_accepts_names_of_the_set_up_and_of_the_section_itself():
+    notebook = _notebook(("code", "%matplotlib inline\nfrom math import pi"),
+                         ("markdown", "## 1. A section"),
+                         ("code", "def area(r):\n    return pi * r * r"), ("code", "print(area(2))"),
+                         ("markdown", "### a sub-heading stays in the section"), ("code", "area(1)"))
+    assert names_from_elsewhere(notebook) == []

@@ -3,10 +3,11 @@
 import json
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from explore_kit.cli import main
-from explore_kit.evaluate.compare import expand_policies, verdict
+from explore_kit.evaluate.compare import expand_policies, paired_comparison, verdict
 from explore_kit.experiments.comparison import compare
 from explore_kit.config import EnvConfig, quick
 from explore_kit.learn.train import train
@@ -95,6 +96,34 @@ def test_a_policy_of_another_size_and_a_foreign_start_set_are_refused(tmp_path):
     (tmp_path / "m.starts.csv").write_text(resolve_map_path("map2").with_name("map2.starts.csv").read_text())
     with pytest.raises(ValueError, match="made for another map"):
         compare(["spin"], [str(tmp_path / "m.yaml")], episodes=2, config=SHORT, jobs=1, progress=False)
+
+
+def test_fewer_than_ten_paired_starts_are_too_few_to_decide_and_ten_can_decide():
+    rng = np.random.default_rng(1)
+    better = rng.uniform(1.0, 3.0, size=50)        # a 1 to 3 m² lead at every start
+    three = paired_comparison(better[:3], np.zeros(3), "x", "y")
+    assert three["diff_ci_low"] > 0                 # the interval alone would decide
+    assert not three["decided"] and three["paired_samples"] == 3
+    assert verdict(three) == "too few to decide (n = 3 paired samples; 10 needed)"
+    ten = paired_comparison(better[:10], np.zeros(10), "x", "y")
+    assert ten["decided"] and verdict(ten) == "x explores more"
+    # Seeds do not count as starts: 10 runs on 3 starts are still 3 paired starts.
+    runs = paired_comparison(np.tile(better[:3], (10, 1)), np.zeros((1, 3)), "x", "y")
+    assert runs["paired_samples"] == 3 and not runs["decided"]
+    # Noise from 50 starts: enough starts, and the interval holds 0.
+    noise = paired_comparison(rng.normal(0, 1, 50), rng.normal(0, 1, 50), "x", "y")
+    assert verdict(noise) == "not decided"
+    with pytest.raises(ValueError, match="same starts"):
+        paired_comparison(better[:3], np.zeros(4))
+
+
+def test_compare_on_three_starts_names_no_winner(tmp_path, runs):
+    result = compare(["spin", "reflex", str(runs)], ["map2"], episodes=3, config=SHORT, jobs=1,
+                     progress=False)
+    assert result["comparisons"]
+    for c in result["comparisons"]:
+        assert c["paired_samples"] == 3 and not c["decided"] and not c["decided_alone"]
+        assert verdict(c).startswith("too few to decide (n = 3")
 
 
 def test_a_verdict_the_interval_alone_decides_can_be_undone_by_holm_over_the_map():

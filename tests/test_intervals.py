@@ -45,6 +45,28 @@ def test_decided_means_the_interval_excludes_zero():
     assert not iv.decided(-0.1, 2.0) and not iv.decided(0.0, 1.0)
 
 
+def test_three_paired_samples_of_one_sign_are_not_decided_and_ten_can_be():
+    # Three differences of one sign: the bootstrap interval excludes 0 (every resample is
+    # positive), which pure noise gives 2 * (1/2)**3 = 25 % of the time; the count refuses it.
+    three = [0.4, 1.1, 2.0]
+    _, low, high = iv.difference_ci(three, [0.0, 0.0, 0.0], paired=True)
+    assert low > 0 and iv.decided(low, high)
+    assert not iv.decided(low, high, n=3)
+    assert iv.too_few(3) == "too few to decide (n = 3 paired samples; 10 needed)"
+    assert iv.MIN_PAIRED_SAMPLES == 10
+    ten = np.random.default_rng(0).normal(1.5, 0.5, size=10)
+    _, low, high = iv.difference_ci(ten, np.zeros(10), paired=True)
+    assert iv.too_few(10) is None and iv.decided(low, high, n=10)
+    _, low, high = iv.difference_ci(ten - 1.5, np.zeros(10), paired=True)
+    assert not iv.decided(low, high, n=10)   # enough samples, but the interval holds 0
+
+
+@pytest.mark.parametrize("n", [0, -3, 2.5, True, "3"])
+def test_too_few_refuses_a_count_that_is_not_one(n):
+    with pytest.raises(ValueError, match="paired samples"):
+        iv.too_few(n)
+
+
 # --- properties of the intervals -------------------------------------------------------------
 
 

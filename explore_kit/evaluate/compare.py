@@ -10,8 +10,9 @@ For a group of runs the interval resamples both the training seeds and the start
 (`intervals.two_way_mean_ci`), and the interquartile mean (IQM) of the per-seed means gets a
 stratified-bootstrap interval, as rliable reports it. Every learned policy is compared with
 every other policy: the difference of mean explored area, paired by start pose, with its
-interval, and "decided" only when that interval excludes 0 and, over the map's whole table of
-comparisons, Holm's correction keeps the chance of any false verdict at 5 %; between two groups
+interval, and "decided" only when that interval excludes 0, it rests on at least
+MIN_PAIRED_SAMPLES (10) paired starts (else "too few to decide") and, over the map's whole table
+of comparisons, Holm's correction keeps the chance of any false verdict at 5 %; between two groups
 of runs also the probability of improvement over seeds (its interval resamples the starts too,
 `intervals.two_way_probability_of_improvement`). Beside every figure stands the map's bound:
 the area a robot of this size could see from the reachable free space (`reachable.py`).
@@ -33,9 +34,9 @@ from tqdm.auto import tqdm
 
 from explore_kit.config import EnvConfig, default_jobs
 from explore_kit.evaluate.baselines import BASELINES, make_baseline
-from explore_kit.evaluate.intervals import (decided, holm_adjusted, iqm, stratified_bootstrap_ci,
-                                            two_way_difference_test, two_way_mean_ci,
-                                            two_way_probability_of_improvement)
+from explore_kit.evaluate.intervals import (MIN_PAIRED_SAMPLES, decided, holm_adjusted, iqm,  # noqa: F401
+                                            stratified_bootstrap_ci, too_few, two_way_difference_test,
+                                            two_way_mean_ci, two_way_probability_of_improvement)
 from explore_kit.evaluate.protocol import run_on_starts
 from explore_kit.learn.policies import load_any_policy
 from explore_kit.learn.runtime import set_torch_for_small_nets
@@ -263,9 +264,10 @@ FAMILY_ALPHA = 0.05
 def comparisons(outcomes: dict, policies: list[PolicySpec], map_name) -> list[dict]:
     """Each learned policy against every other policy on one map (see the module docstring).
 
-    A comparison is decided when its 95 % interval excludes 0 and its Holm-adjusted p-value
-    over the map's whole table is at most FAMILY_ALPHA ("decided_alone": the interval alone,
-    as if it were the only comparison made)."""
+    A comparison is decided when its 95 % interval excludes 0, it rests on at least
+    MIN_PAIRED_SAMPLES starts ("paired_samples") and its Holm-adjusted p-value over the map's
+    whole table is at most FAMILY_ALPHA ("decided_alone": the interval and the count alone, as
+    if it were the only comparison made)."""
     rows = []
     for i, first in enumerate(policies):
         for second in policies[i + 1:]:
@@ -274,9 +276,10 @@ def comparisons(outcomes: dict, policies: list[PolicySpec], map_name) -> list[di
             a, b = (first, second) if first.learned else (second, first)
             x, y = outcomes[(a.label, map_name)].explored_m2, outcomes[(b.label, map_name)].explored_m2
             diff, low, high, p = two_way_difference_test(x, y)
+            starts = x.shape[1]
             row = {"map": str(map_name), "a": a.label, "b": b.label, "diff_m2": diff,
-                   "diff_ci_low": low, "diff_ci_high": high, "p_value": p,
-                   "decided_alone": decided(low, high)}
+                   "diff_ci_low": low, "diff_ci_high": high, "p_value": p, "paired_samples": starts,
+                   "decided_alone": decided(low, high, starts)}
             if x.shape[0] > 1 or y.shape[0] > 1:
                 poi, plo, phi = two_way_probability_of_improvement(x, y)
                 row.update(poi=poi, poi_ci_low=plo, poi_ci_high=phi)
@@ -287,9 +290,26 @@ def comparisons(outcomes: dict, policies: list[PolicySpec], map_name) -> list[di
     return rows
 
 
+def paired_comparison(a_m2, b_m2, a: str = "a", b: str = "b") -> dict:
+    """One comparison row of `a` against `b`, alone (no Holm), with the keys `verdict` reads:
+    explored m² paired by start, each (starts,) or (runs, starts) on the same starts, the
+    difference's 95 % interval resampling starts (and runs), "paired_samples" the starts.
+    ValueError in one sentence if the two hold different starts."""
+    x, y = np.atleast_2d(np.asarray(a_m2, dtype=np.float64)), np.atleast_2d(np.asarray(b_m2, dtype=np.float64))
+    diff, low, high, p = two_way_difference_test(x, y)
+    starts = x.shape[1]
+    alone = decided(low, high, starts)
+    return {"a": str(a), "b": str(b), "diff_m2": diff, "diff_ci_low": low, "diff_ci_high": high,
+            "p_value": p, "paired_samples": starts, "decided_alone": alone, "decided": alone}
+
+
 def verdict(row: dict) -> str:
-    """'a explores more', 'b explores more' or 'not decided' (with "after Holm" when the
-    interval alone would decide), from a comparison row."""
+    """'a explores more', 'b explores more', 'not decided' (with "after Holm" when the
+    interval alone would decide) or, from fewer than MIN_PAIRED_SAMPLES paired starts, "too
+    few to decide (n = 3 paired samples; 10 needed)", from a comparison row (rows written
+    before "paired_samples" was kept are read by their interval and Holm alone)."""
+    if row.get("paired_samples") is not None and too_few(int(row["paired_samples"])):
+        return too_few(int(row["paired_samples"]))
     if not row["decided"]:
         return "not decided after Holm" if row.get("decided_alone") else "not decided"
     return f"{row['a'] if row['diff_m2'] > 0 else row['b']} explores more"

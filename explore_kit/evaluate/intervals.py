@@ -12,7 +12,8 @@ probability of improvement P(X > Y). This module does the same with numpy alone:
 - `probability_of_improvement`: as rliable's `metrics.probability_of_improvement`, with the
   interval of its `StratifiedIndependentBootstrap`;
 - `difference_ci`: a paired or unpaired difference of means, and `decided`: does an
-  interval exclude 0?
+  interval exclude 0, from at least MIN_PAIRED_SAMPLES paired samples (`too_few` says
+  when not)?
 - `two_way_difference_test`, `bootstrap_p_value` and `holm_adjusted`: a p-value per
   comparison, and Holm's correction over a table of them (family-wise error control).
 
@@ -250,11 +251,31 @@ def difference_ci(x, y, paired: bool = False, confidence: float = 0.95,
     return float(x.mean() - y.mean()), float(low), float(high)
 
 
-def decided(low: float, high: float) -> bool:
+MIN_PAIRED_SAMPLES = 10
+"""The fewest paired samples (starts, or seeds when those are paired) a verdict is made from:
+a percentile bootstrap over 3 differences excludes 0 whenever all three share a sign, which
+happens 25 % of the time when there is no difference at all."""
+
+
+def too_few(n: int) -> str | None:
+    """"too few to decide (n = 3 paired samples; 10 needed)" when `n` < MIN_PAIRED_SAMPLES,
+    else None; ValueError in one sentence if `n` is not a count >= 1."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a number of paired samples (an int >= 1), got {n!r}.")
+    if n >= MIN_PAIRED_SAMPLES:
+        return None
+    return f"too few to decide (n = {int(n)} paired samples; {MIN_PAIRED_SAMPLES} needed)"
+
+
+def decided(low: float, high: float, n: int | None = None) -> bool:
     """True if the interval [low, high] excludes 0: the sign of the difference is decided.
 
-    An interval that holds 0 is reported as "not decided", never as "no difference".
+    `n`, the number of paired samples behind the interval, if given: never decided with fewer
+    than MIN_PAIRED_SAMPLES (`too_few`). An interval that holds 0 is reported as "not
+    decided", never as "no difference".
     """
+    if n is not None and too_few(n):
+        return False
     return bool(low > 0.0 or high < 0.0)
 
 

@@ -327,3 +327,45 @@ def test_a_wrong_try_never_shows_the_right_answer(name):
                 continue
             assert text not in verdict.message, f"{name}: {answer!r} is told {text!r}: {verdict.message}"
         assert verdict.answer not in verdict.message
+
+
+# --- the memoised helpers the notebooks' sections bind their data with (01, 02, 05, 07, 08) -----
+
+from explore_kit.course import ex02_rl_loop as ex02  # noqa: E402
+
+
+def test_02_random_episode_is_the_loop_of_section_1_and_is_memoised():
+    env, rng = ExploreEnv("map1"), np.random.default_rng(1)
+    env.reset(seed=1)
+    by_hand, done = [], False
+    while not done:
+        _, reward, terminated, truncated, _ = env.step(int(rng.integers(3)))
+        by_hand.append(reward)
+        done = terminated or truncated
+    rewards, ended = ex02.random_episode("map1", seed=1)
+    assert list(rewards) == by_hand and ended == terminated
+    assert ex02.random_episode("map1", seed=1)[0] is rewards
+    with pytest.raises(ValueError, match="seed must be"):
+        ex02.random_episode("map1", seed=-1)
+
+
+def test_02_collision_returns_obey_the_recursion_of_eq_1():
+    rewards = np.array([0.0] * 9 + [-100.0])
+    g = ex02.collision_returns(10, True, GAMMA)
+    assert np.allclose(g[:10], rewards + GAMMA * g[1:]) and g[9] == -100.0 and g[10] == 0.0
+    assert not ex02.collision_returns(10, False, GAMMA).any()
+    with pytest.raises(ValueError, match="gamma must be"):
+        ex02.collision_returns(10, True, 1.0)
+
+
+def test_02_random_baselines_and_their_stats():
+    baseline = ex02.random_baselines(2)
+    assert set(baseline) == {(m, p) for m in ("map1", "map2") for p in ex02.PROTOCOLS}
+    assert all(len(rows) == 2 for rows in baseline.values()) and ex02.random_baselines(2) is baseline
+    s = ex02.episode_stats([{"steps": 10, "coverage_m2": 2.0, "collided": True},
+                            {"steps": 30, "coverage_m2": 4.0, "collided": False}])
+    assert s == {"mean": 20.0, "median": 20.0, "max": 30, "area": 3.0, "collided": 0.5}
+    with pytest.raises(ValueError, match="at least one"):
+        ex02.episode_stats([])
+    with pytest.raises(ValueError, match="episodes must be"):
+        ex02.random_baselines(0)

@@ -3,8 +3,11 @@ measure with; every one is also named in `explore_kit.course.exercises`."""
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Callable
+
+import numpy as np
 
 from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_int, is_number, wrong
 
@@ -151,3 +154,70 @@ def check_ex_02_4(r_explore: Callable, env):
                      hint=hint, answer=REWARD_ANSWER)
     return True, (f"always left {spin:.2f}, explorer {ours:.2f} (Eq. 8: {eq8_spin} and {eq8_ours}); "
                   f"nothing for the {len(idle)} steps that see nothing new")
+
+
+# --- what the notebook's sections share, memoised so that each section can bind it again -------
+
+
+@functools.lru_cache(maxsize=8)
+def random_episode(map_name: str = "map1", seed: int = 1) -> tuple[np.ndarray, bool]:
+    """One episode of uniformly random actions from the map's start (env and action rng both
+    seeded with `seed`): (the rewards r_1 ... r_T in the paper's units, terminated by a
+    collision). Memoised: a second call with the same arguments costs nothing."""
+    if not is_int(seed) or seed < 0:
+        raise ValueError(f"seed must be an int >= 0, not {seed!r}.")
+    from explore_kit.world.env import ExploreEnv
+
+    env, rng = ExploreEnv(map_name), np.random.default_rng(seed)
+    env.reset(seed=seed)
+    rewards, done, terminated = [], False, False
+    while not done:
+        _, reward, terminated, truncated, _ = env.step(int(rng.integers(3)))
+        rewards.append(float(reward))
+        done = terminated or truncated
+    out = np.array(rewards)
+    out.setflags(write=False)
+    return out, bool(terminated)
+
+
+def collision_returns(steps: int, terminated: bool, gamma: float) -> np.ndarray:
+    """G_0 ... G_T of an Eq. 8 episode of `steps` steps (paper's units): gamma**(T-t-1) * -100
+    when it ended in a collision, else 0 everywhere; G_T = 0 (nothing after the end)."""
+    if not is_int(steps) or steps < 1:
+        raise ValueError(f"steps must be an int >= 1, not {steps!r}.")
+    if not (is_number(gamma) and 0.0 <= gamma < 1.0):
+        raise ValueError(f"gamma must be a number in [0, 1), not {gamma!r}.")
+    t = np.arange(steps)
+    head = gamma ** (steps - t - 1) * -100.0 if terminated else np.zeros(steps)
+    return np.append(head, 0.0)
+
+
+PROTOCOLS = ("random starts", "map start")
+
+
+@functools.lru_cache(maxsize=4)
+def random_baselines(episodes: int, seed: int = 0) -> dict:
+    """{(map, protocol): rows}: `train.random_policy_baseline` on Map-1 and Map-2, from random
+    start poses ("random starts", the paper's config) and from the map's own start ("map
+    start"); one row per episode (steps of 0.1 s, return, explored m²). Memoised by arguments;
+    treat the result as read-only."""
+    if not is_int(episodes) or episodes < 1:
+        raise ValueError(f"episodes must be an int >= 1, not {episodes!r}.")
+    from explore_kit import config
+    from explore_kit.learn import train
+
+    configs = {"random starts": config.paper(),
+               "map start": config.with_changes(config.paper(), random_start=False)}
+    return {(m, p): train.random_policy_baseline(m, episodes=episodes, seed=seed, config=configs[p])
+            for m in ("map1", "map2") for p in PROTOCOLS}
+
+
+def episode_stats(rows: list[dict]) -> dict:
+    """Steps (mean, median, max; 0.1 s each), mean explored m² ("area") and the share of
+    episodes that ended in a collision ("collided", 0 to 1) of a list of episode rows."""
+    if not rows:
+        raise ValueError("episode_stats needs at least one episode row.")
+    steps = np.array([r["steps"] for r in rows])
+    return dict(mean=float(steps.mean()), median=float(np.median(steps)), max=int(steps.max()),
+                area=float(np.mean([r["coverage_m2"] for r in rows])),
+                collided=float(np.mean([r["collided"] for r in rows])))

@@ -369,3 +369,166 @@ def test_02_random_baselines_and_their_stats():
         ex02.episode_stats([])
     with pytest.raises(ValueError, match="episodes must be"):
         ex02.random_baselines(0)
+
+
+# --- notebook 03's core (Exercises 5-7): the student's Double DQN target, replay memory and
+# epsilon-greedy, each checked against the library's own (explore_kit.course.ex03_double_dqn) ----
+
+from explore_kit.course import ex03_double_dqn as ex03   # noqa: E402
+
+
+def ref_td_target(q_online_next, q_target_next, reward, done, gamma):
+    rows = np.arange(len(reward))
+    return reward + gamma * (1 - done) * q_target_next[rows, q_online_next.argmax(axis=1)]
+
+
+def _picked(q_pick, q_value):
+    return q_value[np.arange(len(q_pick)), q_pick.argmax(axis=1)]
+
+
+class RefBuffer03(ex03.BufferArrays):
+    def add(self, obs, action, reward, next_obs, terminated):
+        i = self.next_index
+        self.obs[i], self.action[i], self.reward[i] = obs, action, reward
+        self.next_obs[i], self.done[i] = next_obs, float(terminated)
+        self.next_index = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size):
+        return self.batch(self.rng.integers(0, self.size, size=batch_size))
+
+
+class StubBuffer03(ex03.BufferArrays):
+    def add(self, *args):
+        raise NotImplementedError
+
+    def sample(self, batch_size):
+        raise NotImplementedError
+
+
+class KeepsTheOldest(RefBuffer03):        # stops writing once full
+    def add(self, *transition):
+        if self.size < self.capacity:
+            super().add(*transition)
+
+
+class OverwritesTheLastSlot(RefBuffer03):  # once full, always replaces the same slot
+    def add(self, *transition):
+        if self.size == self.capacity:
+            self.next_index = self.capacity - 1
+        super().add(*transition)
+
+
+class SizeNeverGrows(RefBuffer03):         # forgets how many it holds
+    def add(self, *transition):
+        super().add(*transition)
+        self.size = 1
+
+
+def buffer_sampling(draw):
+    """RefBuffer03 with sample(batch_size) = self.batch(draw(self, batch_size))."""
+    return type("Sampling", (RefBuffer03,), {"sample": lambda self, b: self.batch(draw(self, b))})
+
+
+class Rolling:
+    """A fixed rolling pattern of consecutive rows, no rng."""
+    def __init__(self):
+        self.k = 0
+
+    def __call__(self, buf, b):
+        self.k += b
+        return (self.k + np.arange(b)) % buf.size
+
+
+def ref_epsilon_greedy(q_values, epsilon, rng):
+    if rng.random() < epsilon:
+        return int(rng.integers(len(q_values)))
+    return int(np.argmax(q_values))
+
+
+def explores_the_others(q_values, epsilon, rng):   # the random action is never the greedy one
+    greedy = int(np.argmax(q_values))
+    if rng.random() < epsilon:
+        return int(rng.choice([a for a in range(len(q_values)) if a != greedy]))
+    return greedy
+
+
+CORE_03 = {
+    "03_5": (ex03.check_ex_03_5, ref_td_target,
+             [stub, stub_none, one, lambda a, b, r, d, g: np.zeros(len(r)), lambda a, b, r, d, g: r,
+              lambda a, b, r, d, g: r + g * (1 - d) * b.max(axis=1),          # DQN, Eq. 6
+              lambda a, b, r, d, g: r + g * (1 - d) * a.max(axis=1),          # online evaluates
+              lambda a, b, r, d, g: r + g * _picked(a, b),                    # no (1 - done)
+              lambda a, b, r, d, g: r + g * (1 - d) * _picked(b, a),          # roles swapped
+              lambda a, b, r, d, g: r + (1 - d) * _picked(a, b),              # no gamma
+              lambda a, b, r, d, g: float(np.mean(ref_td_target(a, b, r, d, g)))]),
+    "03_6": (ex03.check_ex_03_6, RefBuffer03,
+             [StubBuffer03, KeepsTheOldest, OverwritesTheLastSlot, SizeNeverGrows,
+              buffer_sampling(lambda s, b: np.arange(b) % s.size),                        # fixed rows
+              buffer_sampling(Rolling()),                                                 # fixed pattern
+              buffer_sampling(lambda s, b: np.random.default_rng(0).integers(0, s.size, b)),  # same batch
+              buffer_sampling(lambda s, b: np.random.randint(0, s.size, b)),              # not its rng
+              buffer_sampling(lambda s, b: s.rng.integers(0, s.capacity, b)),             # empty slots
+              buffer_sampling(lambda s, b: s.rng.integers(0, max(s.size - 1, 1), b)),     # never the last
+              buffer_sampling(lambda s, b: (s.next_index - 1 - np.arange(b)) % s.size)]), # newest only
+    "03_7": (ex03.check_ex_03_7, ref_epsilon_greedy,
+             [stub, stub_none, zero, one, lambda q, e, rng: int(np.argmax(q)),            # never explores
+              lambda q, e, rng: int(rng.integers(len(q))),                                # always explores
+              lambda q, e, rng: ref_epsilon_greedy(q, 1 - e, rng),                        # the wrong epsilon
+              lambda q, e, rng: ref_epsilon_greedy(q, e / 3, rng),
+              explores_the_others, lambda q, e, rng: ref_epsilon_greedy(-np.asarray(q), e, rng),  # argmin
+              lambda q, e, rng: float(ref_epsilon_greedy(q, e, rng)),
+              lambda q, e, rng: ref_epsilon_greedy(q, e, np.random.default_rng())]),     # not its rng
+}
+CORE_03_TRIVIAL = [(name, i) for name, (_, _, trivials) in CORE_03.items() for i in range(len(trivials))]
+
+
+@pytest.mark.parametrize("name", sorted(CORE_03))
+def test_03_core_reference_answer_passes(name):
+    check, reference, _ = CORE_03[name]
+    passed, message = check(reference)
+    assert passed, f"{name}: the reference answer fails: {message}"
+
+
+@pytest.mark.parametrize("name,i", CORE_03_TRIVIAL, ids=[f"{n}-trivial{i}" for n, i in CORE_03_TRIVIAL])
+def test_03_core_trivial_answer_fails_and_never_shows_the_answer(name, i):
+    check, _, trivials = CORE_03[name]
+    verdict = check(trivials[i])
+    assert verdict.passed is False and verdict.message, f"{name}: {trivials[i]!r} passes: {verdict.message}"
+    if verdict.answer is not None:
+        assert verdict.answer not in verdict.message
+        assert "integers(0, self.size" not in verdict.message and "argmax(axis=1)]" not in verdict.message
+
+
+def test_03_core_stubs_are_not_attempted():
+    assert ex03.check_ex_03_5(stub).attempted is False
+    assert ex03.check_ex_03_5(stub_none).attempted is False
+    assert ex03.check_ex_03_6(StubBuffer03).attempted is False
+    assert ex03.check_ex_03_7(stub_none).attempted is False
+
+
+from explore_kit.course import ex01_environment as ex01  # noqa: E402
+
+
+def test_01_described_random_policy_reads_the_description_and_refuses_a_map_without_it():
+    numbers = ex01.described_random_policy(load_map("map1"))
+    assert set(numbers) == {"mean_steps", "median_steps", "max_steps", "explored_m2"}
+    assert 0 < numbers["median_steps"] <= numbers["max_steps"] <= 400 and numbers["explored_m2"] > 0
+
+    class Bare:
+        name, description = "bare", "a map with no numbers"
+    with pytest.raises(ValueError, match="states no random-policy numbers"):
+        ex01.described_random_policy(Bare())
+
+
+def test_01_hand_widget_is_one_per_map():
+    assert ex01.hand_widget("map1") is ex01.hand_widget("map1")
+
+
+def test_01_worlds_disagreeing_names_the_rows_where_a_measure_parts():
+    agree = {m: {"agree": True} for m in ex01.MEASURES}
+    table = {"rows": [{"map": "map1", "policy": "spin", **agree},
+                      {"map": "map2", "policy": "reflex", **agree, "steps": {"agree": False}}]}
+    assert ex01.worlds_disagreeing(table) == [("map2", "reflex")]
+    with pytest.raises(ValueError, match="'rows' list"):
+        ex01.worlds_disagreeing([])

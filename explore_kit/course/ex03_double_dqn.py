@@ -1,16 +1,21 @@
 """The checks of notebooks/03_double_dqn.ipynb's exercises (`check_ex_03_K`) and the helpers they
-measure with; every one is also named in `explore_kit.course.exercises`."""
+measure with. Exercises 1-4 are also named in `explore_kit.course.exercises`; 5-7 (the core a
+student writes: the Double DQN target, the replay memory, epsilon-greedy) are called from here,
+and `train_your_agent` plugs them into the paper's training loop on the twin world."""
 
 from __future__ import annotations
 
+import time
+from types import SimpleNamespace
 from typing import Callable
 
 import numpy as np
 import torch
 
 from explore_kit.course.scoreboard import NOT_DONE, exercise_check, check_prediction, is_number, wrong
-from explore_kit.learn.agent import double_dqn_target, dqn_target
+from explore_kit.learn.agent import DDQNAgent, double_dqn_target, dqn_target
 from explore_kit.learn.nets import QNetwork
+from explore_kit.learn.replay import Batch
 
 
 def _table_net(q_rows):
@@ -109,3 +114,381 @@ def check_ex_03_4(target_gap: Callable, seed: int = 0):
                          answer=("q_target_next.max(axis=1) - q_target_next[np.arange(len(q_online_next)), "
                                  "q_online_next.argmax(axis=1)]"))
     return True, "Eq. 6 − Eq. 7 of the library on 40 rows, 0 where the two nets are equal"
+
+
+# --- the core a student writes (section 8): the TD target, the replay memory, epsilon-greedy -----
+
+
+def _library_double_target(q_online, q_target, reward, done, gamma) -> np.ndarray:
+    """The library's Eq. 7 (`double_dqn_target`) on rows of next-state Q-values; per-row reward
+    and done; (B,) reward units."""
+    q_online, q_target = np.atleast_2d(q_online), np.atleast_2d(q_target)
+    eye = torch.eye(len(q_online))
+    return double_dqn_target(_table_net(q_online), _table_net(q_target),
+                             torch.as_tensor(reward, dtype=torch.float32), eye,
+                             torch.as_tensor(done, dtype=torch.float32), gamma).numpy()
+
+
+def _td_inputs(seed: int, rows: int = 48):
+    """Random next-state Q-values of both nets, rewards and a mix of terminal rows (seeded)."""
+    rng = np.random.default_rng(seed)
+    q_online = rng.normal(size=(rows, 3)).astype(np.float32)
+    q_target = rng.normal(size=(rows, 3)).astype(np.float32)
+    reward = rng.choice([0.0, -1.0, -100.0, 0.5], size=rows).astype(np.float32)
+    done = (rng.random(rows) < 0.3).astype(np.float32)
+    done[:2] = (1.0, 0.0)   # both kinds of row, whatever the seed
+    return q_online, q_target, reward, done
+
+
+@exercise_check
+def check_ex_03_5(td_target: Callable, gamma: float = 0.99, seeds=(0, 1)):
+    """td_target(q_online_next, q_target_next, reward, done, gamma) -> Y (B,): Eq. 7 against the
+    library's `double_dqn_target` on random rows (seeded), terminal rows included."""
+    for seed in seeds:
+        q_on, q_ta, reward, done = _td_inputs(seed)
+        want = _library_double_target(q_on, q_ta, reward, done, gamma)
+        got = td_target(q_on.copy(), q_ta.copy(), reward.copy(), done.copy(), gamma)
+        if got is None:
+            return False, NOT_DONE
+        got = np.asarray(got, dtype=float)
+        if got.shape != want.shape:
+            return False, f"it returned shape {got.shape}; one target per row, {want.shape}"
+        if np.allclose(got, want, atol=1e-4):
+            continue
+        rows = np.arange(len(q_on))
+        other = {
+            "the DQN target, Eq. 6 (the target net both picks and values the action)":
+                reward + gamma * (1 - done) * q_ta.max(axis=1),
+            "Q-learning's max over the online net (the online net values its own pick)":
+                reward + gamma * (1 - done) * q_on.max(axis=1),
+            "Eq. 7 with a terminal row (done = 1) still adding the discounted next value":
+                reward + gamma * q_ta[rows, q_on.argmax(axis=1)],
+            "Eq. 7 with the roles swapped (the target net picks, the online net values)":
+                reward + gamma * (1 - done) * q_on[rows, q_ta.argmax(axis=1)],
+        }
+        for what, values in other.items():
+            if np.allclose(got, values, atol=1e-4):
+                return wrong(f"its targets match {what}",
+                             hint=("Eq. 7: a = argmax of q_online_next per row; Y = reward + gamma * "
+                                   "(1 - done) * q_target_next[row, a]"),
+                             answer=("rows = np.arange(len(reward)); a = q_online_next.argmax(axis=1); "
+                                     "return reward + gamma * (1 - done) * q_target_next[rows, a]"))
+        return wrong("its targets are not the library's Eq. 7 on random rows",
+                     hint=("Eq. 7: a = argmax of q_online_next per row; Y = reward + gamma * "
+                           "(1 - done) * q_target_next[row, a]"),
+                     answer=("rows = np.arange(len(reward)); a = q_online_next.argmax(axis=1); "
+                             "return reward + gamma * (1 - done) * q_target_next[rows, a]"))
+    return True, f"the library's Eq. 7 on {len(seeds)} x 48 random rows, terminal rows included"
+
+
+class BufferArrays:
+    """The storage of a replay memory, allocated once, that `MyReplayBuffer` (notebook 03) fills.
+
+    capacity: transitions kept; obs_dim: ranges per scan (200); rng: the numpy Generator that
+    must draw the batches. Arrays obs, next_obs (capacity, obs_dim) float32; action int64;
+    reward float32 [reward units]; done float32 (1.0 = terminal). `next_index` (where the next
+    transition goes) and `size` (how many are stored) start at 0; `batch(index)` turns rows into
+    the library's `Batch` of tensors.
+    """
+
+    def __init__(self, capacity: int, obs_dim: int, rng: np.random.Generator):
+        if capacity < 1:
+            raise ValueError(f"Replay buffer capacity must be at least 1, got {capacity}.")
+        self.capacity, self.obs_dim, self.rng = int(capacity), int(obs_dim), rng
+        self.obs = np.zeros((self.capacity, self.obs_dim), dtype=np.float32)
+        self.next_obs = np.zeros((self.capacity, self.obs_dim), dtype=np.float32)
+        self.action = np.zeros(self.capacity, dtype=np.int64)
+        self.reward = np.zeros(self.capacity, dtype=np.float32)
+        self.done = np.zeros(self.capacity, dtype=np.float32)
+        self.next_index = 0
+        self.size = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def batch(self, index) -> Batch:
+        """The rows `index` (ints) as a `Batch` of torch tensors (copies)."""
+        index = np.asarray(index, dtype=np.int64)
+        return Batch(torch.from_numpy(self.obs[index]), torch.from_numpy(self.action[index]),
+                     torch.from_numpy(self.reward[index]), torch.from_numpy(self.next_obs[index]),
+                     torch.from_numpy(self.done[index]))
+
+
+def _transition(i: int, obs_dim: int):
+    """Transition number i (from 1), its number written into every field so a sampled row can be
+    traced back and checked whole."""
+    obs = np.full(obs_dim, i, dtype=np.float32)
+    return obs, i % 3, -float(i), obs + 0.5, i % 7 == 0
+
+
+def _sampled_ids(buffer, batch_size: int, n_batches: int):
+    """(ids of every sampled row per batch (n_batches, batch_size), a problem or None)."""
+    ids = []
+    for _ in range(n_batches):
+        b = buffer.sample(batch_size)
+        if not isinstance(b, tuple) or len(b) != 5:
+            return None, "sample did not return a Batch (obs, action, reward, next_obs, done)"
+        obs, action, reward, next_obs, done = (np.asarray(x) for x in b)
+        if obs.shape != (batch_size, buffer.obs_dim) or action.shape != (batch_size,):
+            return None, f"sample({batch_size}) returned obs of shape {obs.shape}, action {action.shape}"
+        i = obs[:, 0].astype(np.int64)
+        if (i < 1).any():
+            return None, "sample returned an empty slot (a row never added)"
+        if not (np.array_equal(action, i % 3) and np.allclose(reward, -i) and np.allclose(next_obs[:, 0], i + 0.5)
+                and np.array_equal(done, (i % 7 == 0).astype(np.float32))):
+            return None, "the fields of a sampled row do not belong to one transition"
+        ids.append(i)
+    return np.array(ids), None
+
+
+@exercise_check
+def check_ex_03_6(buffer_class: Callable, capacity: int = 50, batch_size: int = 16, n_batches: int = 400):
+    """MyReplayBuffer(capacity, obs_dim, rng) with add and sample, against the library's
+    `ReplayBuffer` fed the same transitions: the same count kept, the same transitions kept
+    (the newest), batches uniform over them, drawn by its rng."""
+    from explore_kit.learn.replay import ReplayBuffer
+
+    obs_dim = 4
+    hint = ("add: write row next_index, then next_index = (next_index + 1) % capacity and size = "
+            "min(size + 1, capacity); sample: index = self.rng.integers(0, self.size, batch_size)")
+    answer = ("add: i = self.next_index; write the five fields at row i; self.next_index = (i + 1) % "
+              "self.capacity; self.size = min(self.size + 1, self.capacity). sample: return "
+              "self.batch(self.rng.integers(0, self.size, size=batch_size))")
+    mine, library = buffer_class(capacity, obs_dim, np.random.default_rng(0)), ReplayBuffer(capacity, obs_dim, np.random.default_rng(0))
+    added = 0
+    for stage_end in (30, 80, 131):   # part full, then full and overwritten twice over
+        while added < stage_end:
+            added += 1
+            for buf in (mine, library):
+                buf.add(*_transition(added, obs_dim))
+        if len(mine) != len(library):
+            return wrong(f"after {added} adds into a capacity of {capacity} it holds {len(mine)} transitions",
+                         hint=hint, answer=answer)
+        kept = set(library.obs[:len(library), 0].astype(int))
+        ids, problem = _sampled_ids(mine, batch_size, n_batches)
+        if problem:
+            return wrong(problem, hint=hint, answer=answer)
+        seen = set(ids.ravel())
+        if not seen <= kept:
+            return wrong(f"after {added} adds it samples transitions the memory should have dropped "
+                         f"(it keeps the newest {capacity})", hint=hint, answer=answer)
+        if seen != kept:
+            return wrong(f"after {added} adds {len(kept - seen)} of the kept transitions are never sampled "
+                         f"in {n_batches} batches", hint=hint, answer=answer)
+        counts = np.array([np.sum(ids == k) for k in sorted(kept)])
+        expected = ids.size / len(kept)
+        if counts.min() < 0.5 * expected or counts.max() > 1.5 * expected:
+            return wrong(f"its batches are not uniform: a kept transition is drawn between {counts.min()} and "
+                         f"{counts.max()} times where uniform draws give about {expected:.0f}",
+                         hint=hint, answer=answer)
+        if any(np.array_equal(a, b) for a, b in zip(ids[:-1], ids[1:])):
+            return wrong("two batches in a row are the same", hint=hint, answer=answer)
+    # Drawn by its rng: the same contents and seed give the same batches, another seed others.
+    copies = [buffer_class(capacity, obs_dim, np.random.default_rng(s)) for s in (5, 5, 6)]
+    for buf in copies:
+        for i in range(1, 41):
+            buf.add(*_transition(i, obs_dim))
+    draws = [_sampled_ids(buf, batch_size, 3)[0] for buf in copies]
+    if not np.array_equal(draws[0], draws[1]):
+        return wrong("two memories with the same contents and the same rng seed give different batches: "
+                     "draw the indices with self.rng", hint=hint, answer=answer)
+    if np.array_equal(draws[0], draws[2]):
+        return wrong("memories with different rng seeds give the same batches: a fixed pattern, not "
+                     "draws of self.rng", hint=hint, answer=answer)
+    return True, (f"{added} adds into a capacity of {capacity}: the same transitions kept as the library's "
+                  f"ReplayBuffer, batches uniform over them and drawn by its rng")
+
+
+def _library_act(q_values, epsilon: float, rng: np.random.Generator) -> int:
+    """The library's `DDQNAgent.act` itself, on given Q-values instead of a network's."""
+    me = SimpleNamespace(n_actions=len(q_values), greedy=lambda obs: int(np.argmax(q_values)))
+    return DDQNAgent.act(me, None, epsilon, rng)
+
+
+def action_frequencies(act: Callable, q_values, epsilon: float, draws: int, seed: int) -> np.ndarray:
+    """How often act(q_values, epsilon, rng) picks each action in `draws` calls (fractions)."""
+    rng = np.random.default_rng(seed)
+    counts = np.zeros(len(q_values))
+    for _ in range(draws):
+        a = act(np.array(q_values, dtype=np.float32), epsilon, rng)
+        if a is None:
+            raise NotImplementedError
+        if isinstance(a, bool) or not isinstance(a, (int, np.integer)) or not 0 <= a < len(q_values):
+            raise ValueError(f"it returned {a!r}; an action is an int in 0..{len(q_values) - 1}")
+        counts[int(a)] += 1
+    return counts / draws
+
+
+@exercise_check
+def check_ex_03_7(epsilon_greedy: Callable, draws: int = 3000):
+    """epsilon_greedy(q_values, epsilon, rng) -> action: the same action frequencies as the
+    library's `DDQNAgent.act` at epsilon 0, 0.25, 0.6 and 1, with the greedy action at
+    each place, drawn by its rng."""
+    cases = [((0.1, 0.9, -0.3), 0.0), ((2.0, -1.0, 0.5), 0.25), ((-5.0, -7.0, -2.0), 0.6),
+             ((0.3, 0.2, 0.1), 1.0)]
+    hint = ("with probability epsilon (rng.random() < epsilon) a uniformly random action of all 3 "
+            "(rng.integers(3)), else the argmax of q_values")
+    answer = ("if rng.random() < epsilon: return int(rng.integers(len(q_values))); "
+              "return int(np.argmax(q_values))")
+    for k, (q, epsilon) in enumerate(cases):
+        mine = action_frequencies(epsilon_greedy, q, epsilon, draws, seed=k)
+        library = action_frequencies(_library_act, q, epsilon, 20 * draws, seed=100 + k)
+        tolerance = 5 * np.sqrt(np.maximum(library * (1 - library), 1e-4) / draws)
+        if np.any(np.abs(mine - library) > tolerance):
+            greedy = int(np.argmax(q))
+            return wrong(f"at epsilon = {epsilon} it picks the greedy action {mine[greedy]:.0%} of the time "
+                         f"(actions {', '.join(f'{f:.0%}' for f in mine)}), which the library's epsilon-greedy "
+                         f"does not", hint=hint, answer=answer)
+    first, again = (action_frequencies(epsilon_greedy, (0.0, 1.0, 0.5), 0.5, 200, seed=9) for _ in range(2))
+    if not np.array_equal(first, again):
+        return wrong("the same rng seed gives other actions: draw with the rng it is given", hint=hint, answer=answer)
+    return True, f"the library's action frequencies at epsilon 0, 0.25, 0.6 and 1 ({draws} draws each)"
+
+
+# --- train your agent: the student's pieces in the paper's loop, on the twin world ---------------
+
+LAB_EPISODES = 200
+"""Episodes of the lab's training run on Map-1 (the paper: 1,000)."""
+
+
+def lab_config(episodes: int = LAB_EPISODES):
+    """The paper's TrainConfig (Table I) for `episodes` episodes on the twin world, with the
+    epsilon decay scaled as the episodes are (300 of 1,000 -> 60 of 200), as notebook 05 does."""
+    from explore_kit import config
+
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be an int of at least 1, got {episodes!r}.")
+    paper = config.paper()
+    decay = max(1, round(paper.agent.epsilon_decay_episodes * episodes / paper.episodes))
+    return config.with_changes(paper, episodes=int(episodes),
+                               env=config.with_changes(paper.env, sim="twin"),
+                               agent=config.with_changes(paper.agent, epsilon_decay_episodes=decay))
+
+
+class PluggedAgent(DDQNAgent):
+    """A `DDQNAgent` whose TD target and action choice are the student's functions (None: the
+    library's own). td_target(q_online_next, q_target_next, reward, done, gamma) -> (B,) and
+    epsilon_greedy(q_values, epsilon, rng) -> int, both on numpy arrays."""
+
+    def __init__(self, config, td_target=None, epsilon_greedy=None, seed: int = 0):
+        super().__init__(config, obs_dim=200, n_actions=3, seed=seed)
+        self.my_target, self.my_act = td_target, epsilon_greedy
+
+    def td_target(self, reward, next_obs, done) -> torch.Tensor:
+        if self.my_target is None:
+            return super().td_target(reward, next_obs, done)
+        q_online, q_target = self.online.predict(next_obs).numpy(), self.target.predict(next_obs).numpy()
+        y = self.my_target(q_online, q_target, reward.numpy(), done.numpy(), self.gamma)
+        return torch.as_tensor(np.asarray(y, dtype=np.float32))
+
+    def act(self, obs, epsilon: float, rng: np.random.Generator) -> int:
+        if self.my_act is None:
+            return super().act(obs, epsilon, rng)
+        return int(self.my_act(self.q_values(obs), epsilon, rng))
+
+
+def pieces_to_use(td_target=None, buffer_class=None, epsilon_greedy=None) -> dict:
+    """{"td_target", "buffer_class", "epsilon_greedy": the student's piece if its check
+    (Exercises 5, 6, 7) passes, else None (the library's)}, and prints which is used."""
+    from explore_kit.learn.replay import ReplayBuffer
+
+    given = {"td_target": (td_target, check_ex_03_5, "the library's double_dqn_target"),
+             "buffer_class": (buffer_class, check_ex_03_6, "the library's ReplayBuffer"),
+             "epsilon_greedy": (epsilon_greedy, check_ex_03_7, "the library's DDQNAgent.act")}
+    use = {}
+    for name, (piece, check, library) in given.items():
+        passed = piece is not None and check(piece).passed
+        use[name] = piece if passed else None
+        print(f"{name}: " + ("yours" if passed else f"{library} (yours does not pass its check yet)"))
+    if use["buffer_class"] is None:
+        use["buffer_class"] = ReplayBuffer
+    return use
+
+
+def train_your_agent(td_target=None, buffer_class=None, epsilon_greedy=None, config=None,
+                     seed: int = 0, recorder=None, record_every: int = 25):
+    """Double DQN on Map-1 with your pieces: the loop of `train.train` without a run folder.
+
+    td_target, epsilon_greedy: functions as in `PluggedAgent` (None: the library's);
+    buffer_class: a replay memory class (capacity, obs_dim, rng) with add, sample and len (None:
+    `ReplayBuffer`). config: a TrainConfig (default `lab_config()`: 200 episodes, twin world).
+    recorder: an `explore_kit.show.recording.Recorder`; every episode's row is logged as a curve,
+    and every `record_every`-th episode's steps (pose, scan, explored cells; 0: none).
+    Returns (rows, agent): one log row per episode (steps, return_extrinsic, coverage_m2 [m²],
+    epsilon, wall_s [s], ...) and the trained `PluggedAgent`. With all three None and the same
+    config and seed the rows are `train.train`'s.
+    """
+    from explore_kit.learn.agent import epsilon_at
+    from explore_kit.learn.episode import make_env, run_episode
+    from explore_kit.learn.learner import Learner
+    from explore_kit.learn.replay import ReplayBuffer
+    from explore_kit.learn.runtime import set_torch_for_small_nets
+
+    config = config if config is not None else lab_config()
+    set_torch_for_small_nets()
+    torch.manual_seed(seed)
+    env = make_env("map1", config)
+    agent = PluggedAgent(config.agent, td_target, epsilon_greedy, seed=seed)
+    rng = np.random.default_rng(seed)        # epsilon-greedy and batches, as a library run
+    memory = (buffer_class or ReplayBuffer)(config.agent.buffer_size, 200, rng)
+    learner = Learner(agent, memory, None, 0.0, config.agent.batch_size)
+    if recorder is not None:
+        recorder.log_map(env.map)
+    rows = []
+    try:
+        for episode in range(config.episodes):
+            epsilon = epsilon_at(episode, config.agent)
+            steps_of = recorder if recorder is not None and record_every and episode % record_every == 0 else None
+            row = run_episode(env, lambda obs: agent.act(obs, epsilon, rng), learner=learner,
+                              recorder=steps_of, episode=episode, seed=seed if episode == 0 else None)
+            row["epsilon"] = epsilon
+            if (episode + 1) % config.agent.target_sync_episodes == 0:
+                agent.sync_target()             # w' <- w every 7 episodes (Table I)
+            if recorder is not None:
+                recorder.log_episode(row)
+            rows.append(row)
+    finally:
+        env.close()
+    return rows, agent
+
+
+def greedy_explored(agent, config=None, n_starts: int = 10) -> np.ndarray:
+    """Explored area [m²] of the agent's greedy policy (no exploration, no learning) from each of
+    the first `n_starts` fixed validation starts of Map-1, in config's world (default
+    `lab_config()`): one value per start, in the starts' order, so two agents pair by start."""
+    from explore_kit.learn.policies import QPolicy
+    from explore_kit.world.env import ExploreEnv
+    from explore_kit.world.episodes import run_test_episode
+    from explore_kit.world.starts import load_start_set
+
+    config = config if config is not None else lab_config()
+    starts = load_start_set("map1", "validation", config.env)[:n_starts]
+    if len(starts) < n_starts:
+        raise ValueError(f"Map-1 has {len(starts)} validation starts, fewer than the {n_starts} asked for.")
+    env = ExploreEnv("map1", config.env, sim=config.env.sim)
+    try:
+        policy = QPolicy(agent.online)
+        return np.array([run_test_episode(env, policy, pose).row["explored_m2"] for pose in starts])
+    finally:
+        env.close()
+
+
+def first_vs_last(rows: list[dict], key: str, n: int = 20) -> dict:
+    """The mean of `key` over the last n episodes minus the first n, with a 95 % bootstrap
+    interval (unpaired), and what it decides: {"first", "last", "difference", "low", "high",
+    "n", "verdict"}; "too few to decide" with fewer than 10 episodes a side."""
+    from explore_kit.evaluate import intervals
+
+    if not rows or key not in rows[0]:
+        raise ValueError(f"The rows hold no column {key!r}.")
+    n = min(int(n), len(rows) // 2)
+    if n < 1:
+        raise ValueError(f"Two episodes at least are needed to compare the first and the last, got {len(rows)}.")
+    values = np.array([float(r[key]) for r in rows])
+    first, last = values[:n], values[-n:]
+    d, low, high = intervals.difference_ci(last, first)
+    few = intervals.too_few(n)
+    verdict = few or ("not decided" if not intervals.decided(low, high)
+                      else ("higher at the end" if d > 0 else "lower at the end"))
+    return {"first": float(first.mean()), "last": float(last.mean()), "difference": d, "low": low,
+            "high": high, "n": n, "verdict": verdict}

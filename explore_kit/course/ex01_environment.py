@@ -3,7 +3,9 @@ measure with; every one is also named in `explore_kit.course.exercises`."""
 
 from __future__ import annotations
 
+import functools
 import math
+import re
 from typing import Callable
 
 import numpy as np
@@ -153,3 +155,40 @@ def check_ex_01_4(hand_env, min_steps: int = 100, margin_m2: float = 10.0, demo_
                      hint="leave the start's room: the LiDAR sees 5 m, so new places are farther than that",
                      answer=drive)
     return True, f"{steps} steps, {area:.1f} m² seen (spinning at the start: {spin:.1f} m²)"
+
+
+# --- what the notebook's sections share, bound again by each section that needs it ------------
+
+RANDOM_RE = re.compile(r"lasts ([\d.]+) steps on average \(median ([\d.]+), max (\d+)\) and explores ([\d.]+) m²")
+
+
+def described_random_policy(occupancy_map) -> dict:
+    """The random-policy numbers a map's description states (100 episodes from its start, seed
+    0): mean_steps, median_steps, max_steps (steps of 0.1 s) and explored_m2 [m²]."""
+    found = RANDOM_RE.search(getattr(occupancy_map, "description", "") or "")
+    if not found:
+        raise ValueError(f"the description of {getattr(occupancy_map, 'name', occupancy_map)!r} "
+                         f"states no random-policy numbers.")
+    keys = ("mean_steps", "median_steps", "max_steps", "explored_m2")
+    return dict(zip(keys, map(float, found.groups())))
+
+
+@functools.lru_cache(maxsize=4)
+def hand_widget(map_name: str = "map1"):
+    """The drive-by-hand widget of `map_name` (`widgets.drive_by_hand`), one per map per kernel:
+    section 6 shows it, the exercises read the same one's env."""
+    from explore_kit.show import widgets
+
+    return widgets.drive_by_hand(map_name)
+
+
+MEASURES = ("explored_m2", "steps", "collided")
+
+
+def worlds_disagreeing(table: dict) -> list[tuple[str, str]]:
+    """(map, policy) of the rows of a worlds-agree table (`results/worlds_agree.json`, read as a
+    dict) where pybullet and the twin do not agree on at least one of the three measures."""
+    if "rows" not in table:
+        raise ValueError("a worlds-agree table is a dict with a 'rows' list.")
+    return [(r["map"], r["policy"]) for r in table["rows"]
+            if not all(r[m]["agree"] for m in MEASURES)]

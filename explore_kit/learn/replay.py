@@ -77,6 +77,32 @@ class ReplayBuffer:
                      torch.from_numpy(self.reward[index]), torch.from_numpy(self.next_obs[index]),
                      torch.from_numpy(self.done[index]))
 
+    def _oldest_first(self, n: int | None) -> np.ndarray:
+        """The indices of the `n` oldest stored transitions (all when None), oldest first."""
+        n = self.size if n is None else n
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 < n <= self.size:
+            raise ValueError(f"n must be an int between 1 and the {self.size} stored transitions, got {n!r}.")
+        start = self.next_index if self.size == self.capacity else 0   # a full buffer wrapped round
+        return (start + np.arange(n)) % self.capacity
+
+    def stored(self, n: int | None = None) -> Batch:
+        """The stored transitions as one Batch, oldest first, none drawn: all of them, or the `n`
+        oldest (a held-out set to score, where `sample` would repeat some and miss others)."""
+        index = self._oldest_first(n)
+        return Batch(torch.from_numpy(self.obs[index]), torch.from_numpy(self.action[index]),
+                     torch.from_numpy(self.reward[index]), torch.from_numpy(self.next_obs[index]),
+                     torch.from_numpy(self.done[index]))
+
+    def head(self, n: int, rng: np.random.Generator) -> "ReplayBuffer":
+        """A new buffer of capacity `n` holding copies of the `n` oldest stored transitions, its
+        minibatches drawn by `rng` (a smaller memory of the same data)."""
+        index = self._oldest_first(n)
+        small = ReplayBuffer(n, self.obs_dim, rng)
+        for name in ("obs", "action", "reward", "next_obs", "done"):
+            getattr(small, name)[:] = getattr(self, name)[index]
+        small.next_index, small.size = 0, n
+        return small
+
     def state_dict(self) -> dict:
         """The stored transitions and write position, as tensors (for torch.save)."""
         arrays = {name: torch.from_numpy(getattr(self, name).copy())

@@ -10,7 +10,9 @@ that reads `RESULTS_DIR`) at another reproduce folder, e.g. a small one made wit
 
     EXPLORE_KIT_RESULTS=/tmp/ref jupyter lab notebooks/
 
-It is read once, when this module is imported.
+It is read once, when this module is imported. A handout (`explore-kit handout`) carries the
+part of results/ its notebooks read, marked by HANDOUT_MARKER; a kit installed without a checkout
+finds it from the working directory (a notebook's folder) upward.
 """
 
 from __future__ import annotations
@@ -23,10 +25,34 @@ from explore_kit.store.run_folder import BEST_FILE, run_name
 RESULTS_ENV_VAR = "EXPLORE_KIT_RESULTS"
 """Environment variable: a reproduce folder to use instead of the checkout's results/."""
 
-RESULTS_DIR = (Path(os.environ[RESULTS_ENV_VAR]).expanduser().resolve()
-               if os.environ.get(RESULTS_ENV_VAR)
-               else Path(__file__).resolve().parents[2] / "results")
-"""The reference run: $EXPLORE_KIT_RESULTS if set, else the top-level results/ of a checkout."""
+HANDOUT_MARKER = "handout.json"
+"""The file `explore-kit handout` writes into the handout's results/ (what was copied, from where)."""
+
+_CHECKOUT = Path(__file__).resolve().parents[2]   # the repository, when the kit runs from a checkout
+
+
+def find_results_dir(start: Path | None = None) -> Path:
+    """$EXPLORE_KIT_RESULTS if set; else the checkout's results/; else the first results/ holding
+    HANDOUT_MARKER in `start` (default: the working directory) or a folder above it; else the
+    checkout's path, which then does not exist (`has_reference()` is False)."""
+    if os.environ.get(RESULTS_ENV_VAR):
+        return Path(os.environ[RESULTS_ENV_VAR]).expanduser().resolve()
+    checkout = _CHECKOUT / "results"
+    if (_CHECKOUT / "pyproject.toml").is_file() and checkout.is_dir():
+        return checkout
+    try:
+        here = Path(start or Path.cwd()).resolve()
+    except OSError:   # the working directory was deleted
+        return checkout
+    for folder in (here, *here.parents):
+        if (folder / "results" / HANDOUT_MARKER).is_file():
+            return folder / "results"
+    return checkout
+
+
+RESULTS_DIR = find_results_dir()
+"""The reference run: $EXPLORE_KIT_RESULTS if set, else the top-level results/ of a checkout,
+else a handout's results/ found from the working directory upward (see `find_results_dir`)."""
 
 REQUIRED_FILES = ("manifest.json", "summary.json", "compare.json")
 """What a finished reference run of the current layout holds at its top level (compare.json:

@@ -532,3 +532,27 @@ def test_01_worlds_disagreeing_names_the_rows_where_a_measure_parts():
     assert ex01.worlds_disagreeing(table) == [("map2", "reflex")]
     with pytest.raises(ValueError, match="'rows' list"):
         ex01.worlds_disagreeing([])
+
+
+from explore_kit.course import ex08_explorer as ex08  # noqa: E402
+
+
+def test_08_equal_scans_gives_one_scan_and_two_observations_once():
+    scans = ex08.equal_scans("map2", 20)
+    n = scans["spec"].scan_ranges
+    assert np.array_equal(scans["fresh"][:n], scans["again"][:n])
+    assert not np.array_equal(scans["fresh"], scans["again"])
+    assert scans["travelled"].grid.known_area_m2() > scans["fresh_view"].grid.known_area_m2()
+    assert ex08.equal_scans("map2", 20) is scans
+    with pytest.raises(ValueError, match="drive_steps must be"):
+        ex08.equal_scans("map2", 0)
+
+
+def test_08_paper_arms_against_keeps_only_the_paper_arms_against_the_baselines():
+    rows = [{"map": "map2", "a": a, "b": b} for a, b in
+            (("curiosity", "reflex"), ("extrinsic", "frontier"), ("curiosity", "random"), ("explorer", "reflex"))]
+    rows.append({"map": "map1", "a": "extrinsic", "b": "reflex"})
+    kept = ex08.paper_arms_against({"comparisons": rows}, "map2")
+    assert [(r["a"], r["b"]) for r in kept] == [("curiosity", "reflex"), ("extrinsic", "frontier")]
+    with pytest.raises(ValueError, match="'comparisons' list"):
+        ex08.paper_arms_against({"rows": []})

@@ -3,6 +3,7 @@ each compares the student's function with the library's, on cases it draws itsel
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -87,3 +88,41 @@ def check_ex_08_1(my_crop_cell):
                      hint="the robot sits at the crop's centre: cell (cells/2, cells/2) starts right at it",
                      answer=CROP_ANSWER)
     return True, "the crop cell of 200 points, from poses facing every way"
+
+
+# --- what the notebook's sections share, memoised so that each section can bind it again -------
+
+
+@functools.lru_cache(maxsize=4)
+def equal_scans(map_name: str = "map2", drive_steps: int = 60) -> dict:
+    """Section 1's experiment: the first scan at the map's start on an empty map ("fresh", its
+    view "fresh_view"), then `drive_steps` steps of 0.1 s of a reflex drive in the twin and the
+    same scan at the same pose again ("again", the view "travelled"); "spec" is the ViewSpec.
+    Memoised by arguments: treat the views as read-only."""
+    if not isinstance(drive_steps, int) or drive_steps < 1:
+        raise ValueError(f"drive_steps must be an int >= 1, not {drive_steps!r}.")
+    from explore_kit import config
+    from explore_kit.world.map_view import ExplorerView, ViewSpec
+    from explore_kit.world.twin.world import TwinWorld
+
+    world = TwinWorld(map_name, config.EnvConfig(), 1)
+    world.reset([world.maps[0].start])
+    scan, pose = world.ranges[0].copy(), tuple(world.states[0, :3])
+    fresh_view, travelled = ExplorerView(), ExplorerView()
+    fresh = fresh_view.observe(scan, pose)
+    travelled.observe(scan, pose)
+    for _ in range(drive_steps):        # forward while the front is clear, else left
+        action = 0 if world.ranges[0][90:110].min() > 0.2 else 1
+        world.step(np.array([action]))
+        travelled.observe(world.ranges[0], world.states[0, :3], action)
+    again = travelled.observe(scan, pose, 0)
+    return dict(fresh=fresh, again=again, fresh_view=fresh_view, travelled=travelled, spec=ViewSpec())
+
+
+def paper_arms_against(table: dict, map_name: str = "map2", baselines=("reflex", "frontier")) -> list[dict]:
+    """The rows of a compare report (`results/compare.json`, read as a dict) where one of the
+    paper's arms (extrinsic, curiosity) is compared with one of `baselines` on `map_name`."""
+    if "comparisons" not in table:
+        raise ValueError("a compare report is a dict with a 'comparisons' list.")
+    return [r for r in table["comparisons"]
+            if r["map"] == map_name and r["a"] in ("extrinsic", "curiosity") and r["b"] in baselines]

@@ -1,14 +1,13 @@
-"""`explore-kit grade`: the untouched student edition scores 0, the instructor notebook full
-marks, a prepared set of wrong answers exactly the expected rows, and bad input is refused in
-one sentence. Running a notebook takes 12 to 25 s, so these tests grade three runs in all: 06
-(the fastest with exercises, it reads results/) untouched and as the instructor wrote it, and 02
-with wrong answers written into the student edition's stubs. A full run over every notebook is
-in LAB.md, with its time."""
+"""`explore-kit grade`: the untouched handout (`explore-kit handout`, the student edition of
+the notebooks) scores 0, the instructor notebook full marks, a prepared set of wrong answers
+exactly the expected rows, and bad input is refused in one sentence. Running a notebook takes 12
+to 25 s, so these tests grade three runs in all: the handout's 06 (the fastest with exercises,
+it reads results/) untouched and the instructor's 06, and the handout's 02 with wrong answers
+written into its stubs. A full run over every notebook is in LAB.md, with its time."""
 
 import argparse
 import sys
 import csv
-import importlib.util
 import json
 from pathlib import Path
 
@@ -16,21 +15,20 @@ import pytest
 
 from explore_kit import cli_grade
 from explore_kit.course import grade
+from explore_kit.course.handout import write_handout
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
 
 
-def student_edition():
-    spec = importlib.util.spec_from_file_location("student_edition", ROOT / "scripts" / "student_edition.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+@pytest.fixture(scope="module")
+def handout(tmp_path_factory) -> Path:
+    """The handout students get, written once for this module (about a second)."""
+    return write_handout(tmp_path_factory.mktemp("h") / "handout", source=ROOT).out
 
 
-def student_notebook(name: str) -> dict:
-    path = NOTEBOOKS / name
-    return student_edition().student_notebook(json.loads(path.read_text()), path.name)
+def handout_notebook(handout: Path, name: str) -> dict:
+    return json.loads((handout / name).read_text())
 
 
 def write(notebook: dict, path: Path) -> Path:
@@ -47,14 +45,14 @@ def replace_in_cells(notebook: dict, old: str, new: str) -> dict:
     return notebook
 
 
-def wrong_answers_02() -> dict:
-    """02's student edition with: Ex 1 the plain sum (wrong), Ex 2 the stub left, Ex 3 the right
+def wrong_answers_02(handout: Path) -> dict:
+    """The handout's 02 with: Ex 1 the plain sum (wrong), Ex 2 the stub left, Ex 3 the right
     answer, Ex 4 a reward that pays for where the robot is (nonsense)."""
-    nb = student_notebook("02_rl_loop.ipynb")
+    nb = handout_notebook(handout, "02_rl_loop.ipynb")
     replace_in_cells(nb, 'raise NotImplementedError("Exercise 1: your code here")', "return sum(rewards)")
     replace_in_cells(nb, "START_MINUS_RANDOM = None   # Exercise 3",
-                     'START_MINUS_RANDOM = {m: stats(baseline[m, "map start"])["mean"] - '
-                     'stats(baseline[m, "random starts"])["mean"] for m in ("map1", "map2")}\n#')
+                     'START_MINUS_RANDOM = {m: episode_stats(baseline[m, "map start"])["mean"] - '
+                     'episode_stats(baseline[m, "random starts"])["mean"] for m in ("map1", "map2")}\n#')
     replace_in_cells(nb, 'raise NotImplementedError("Exercise 4: your code here")', 'return info["pose"][0]')
     return nb
 
@@ -76,9 +74,9 @@ def read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def test_the_command_grades_untouched_to_0_and_the_instructor_to_full_marks(tmp_path, capsys):
+def test_the_command_grades_the_untouched_handout_to_0_and_the_instructor_to_full_marks(handout, tmp_path, capsys):
     subs = tmp_path / "submissions"
-    write(student_notebook("06_generalization.ipynb"), subs / "untouched" / "06_generalization.ipynb")
+    write(handout_notebook(handout, "06_generalization.ipynb"), subs / "untouched" / "06_generalization.ipynb")
     write(json.loads((NOTEBOOKS / "06_generalization.ipynb").read_text()), subs / "instructor.ipynb")
     out = tmp_path / "grades.csv"
     assert run_command(["grade", str(subs), "--out", str(out)]) == 0
@@ -91,8 +89,8 @@ def test_the_command_grades_untouched_to_0_and_the_instructor_to_full_marks(tmp_
     assert "instructor: 3 of 3" in printed and "untouched: 0 of 3" in printed
 
 
-def test_wrong_answers_give_exactly_the_expected_rows(tmp_path):
-    path = write(wrong_answers_02(), tmp_path / "bob.ipynb")
+def test_wrong_answers_give_exactly_the_expected_rows(handout, tmp_path):
+    path = write(wrong_answers_02(handout), tmp_path / "bob.ipynb")
     rows = grade.grade(path)
     got = [(r["student"], r["exercise"], r["status"], r["score"]) for r in rows]
     assert got == [("bob", "02.1", "failed", 0), ("bob", "02.2", "not attempted", 0),

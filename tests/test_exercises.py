@@ -556,3 +556,28 @@ def test_08_paper_arms_against_keeps_only_the_paper_arms_against_the_baselines()
     assert [(r["a"], r["b"]) for r in kept] == [("curiosity", "reflex"), ("extrinsic", "frontier")]
     with pytest.raises(ValueError, match="'comparisons' list"):
         ex08.paper_arms_against({"rows": []})
+
+
+from explore_kit.course import ex07_beyond_the_paper as ex07  # noqa: E402
+
+
+def study_result(seeds, starts):
+    return {"seeds": list(range(seeds)), "config": {"eval_episodes": starts}, "maps": ["map2", "real/depot"],
+            "baselines": ["reflex"], "arms": ["extrinsic", "rnd", "coverage"], "table": STUDY_TABLE}
+
+
+def test_07_finding_names_the_decided_arms_and_the_best_one():
+    lines = ex07.finding(study_result(10, 20), "reflex")
+    assert lines[0] == "- map2: decidedly ahead of reflex: no arm; the highest IQM, coverage, − reflex = -0.9 m² [-2.9, +1.1]"
+    assert lines[1].startswith("- real/depot: decidedly ahead of reflex: rnd;")
+    assert ex07.ahead_everywhere(study_result(10, 20), "reflex") == []
+    with pytest.raises(ValueError, match="neither 'extrinsic' nor"):
+        ex07.finding(study_result(10, 20), "frontier")
+
+
+def test_07_no_verdict_from_fewer_than_ten_seeds_or_starts():
+    for seeds, starts in ((2, 20), (10, 2)):
+        result = study_result(seeds, starts)
+        assert all("too few to decide" in line and "decidedly" not in line for line in ex07.finding(result, "reflex"))
+        assert "too few to decide" in ex07.ahead_everywhere(result)
+    assert ex07.too_few_to_decide(study_result(10, 10)) is None

@@ -89,3 +89,53 @@ def check_ex_07_3(answer, table, map_name: str = "map2", baseline: str = "reflex
                      answer=answer_text)
     return True, (f"{arm}; {arm} − {baseline} = {diff:+.1f} m² [{low:+.1f}, {high:+.1f}] is "
                   f"{'decided' if decided else 'not decided'}")
+
+
+# --- the study's finding, printed from its intervals (section 3) -------------------------------
+
+MIN_PAIRED = 10
+"""Fewer seeds or fewer test starts than this: no verdict is printed ("too few to decide")."""
+
+
+def too_few_to_decide(result: dict) -> str | None:
+    """Why a study's differences must not be read as verdicts (fewer than MIN_PAIRED seeds or
+    test starts per map), or None when there are enough."""
+    seeds, starts = len(result["seeds"]), int(result["config"]["eval_episodes"])
+    if seeds < MIN_PAIRED or starts < MIN_PAIRED:
+        return f"too few to decide: {seeds} seeds x {starts} starts (a verdict needs at least {MIN_PAIRED} of each)"
+    return None
+
+
+def interval(values) -> str:
+    """[difference, low, high] in m² as '+d m² [+lo, +hi]'."""
+    d, lo, hi = values
+    return f"{d:+.1f} m² [{lo:+.1f}, {hi:+.1f}]"
+
+
+def finding(result: dict, other: str) -> list[str]:
+    """Per map, one markdown line: the arms whose difference over `other` (an arm or a baseline)
+    is decided and positive, then the best arm's (by IQM) difference with its 95 % interval.
+    With too few seeds or starts the line says so instead of naming arms."""
+    if other not in ("extrinsic", *result["baselines"]):
+        raise ValueError(f"{other!r} is neither 'extrinsic' nor one of the study's baselines {result['baselines']}.")
+    few = too_few_to_decide(result)
+    lines = []
+    for map_name in result["maps"]:
+        table = [t for t in result["table"] if t["map"] == map_name and t["arm"] != other]
+        ahead = [t["arm"] for t in table if t.get(f"decided_over_{other}") and t[f"diff_over_{other}"][0] > 0]
+        best = max(table, key=lambda t: t["iqm_m2"] if t["iqm_m2"] is not None else t["mean_m2"])
+        verdict = few or f"decidedly ahead of {other}: {', '.join(ahead) or 'no arm'}"
+        lines.append(f"- {map_name}: {verdict}; the highest IQM, {best['arm']}, − {other} = "
+                     f"{interval(best[f'diff_over_{other}'])}")
+    return lines
+
+
+def ahead_everywhere(result: dict, other: str = "reflex") -> list[str] | str:
+    """The arms whose difference over `other` is decided and positive on every test map, or
+    the too-few-to-decide sentence."""
+    few = too_few_to_decide(result)
+    if few:
+        return few
+    return [arm for arm in result["arms"] if all(
+        t.get(f"decided_over_{other}") and t[f"diff_over_{other}"][0] > 0
+        for t in result["table"] if t["arm"] == arm)]

@@ -158,6 +158,12 @@ def ref_rnd_reward(f_out, g_out):
     return ((f_out - g_out) ** 2).mean(axis=1)
 
 
+RATIOS_10 = {200: [13.0, 14.1, 12.2, 12.9, 13.5, 14.0, 12.6, 13.1, 13.8, 12.4],      # 04 Ex 3: 10 seeds
+             800: [1.2, 1.0, 1.4, 1.1, 1.3, 1.2, 1.0, 1.1, 1.3, 1.2],
+             5000: [0.9, 0.8, 1.0, 0.9, 0.9, 0.8, 1.0, 0.9, 0.8, 1.0]}
+HELD_OUT_10 = ([0.020, 0.021, 0.019, 0.022, 0.020, 0.018, 0.021, 0.020, 0.019, 0.021],   # 04 Ex 4: Map-2, Map-1 east
+               [0.030, 0.031, 0.032, 0.029, 0.030, 0.033, 0.031, 0.030, 0.032, 0.031])
+
 # (check, a function of an answer -> (passed, message), the reference answer, trivial answers)
 CASES = {
     "00_1": (lambda a: ex.check_ex_00_1(a, "map1"), "map1", [None, 1, "map2", ["map1"]]),
@@ -196,9 +202,8 @@ CASES = {
     "04_2": (lambda a: ex.check_ex_04_2(a, NEXT_OBS), NEXT_OBS + HALVES,
              [None, 1, torch.ones(200), NEXT_OBS.clone(), NEXT_OBS + ZIGZAG, torch.full((200,), float("nan")),
               NEXT_OBS + 0.2, torch.ones(100), NEXT_OBS + torch.where(torch.arange(200) < 100, float("inf"), -float("inf"))]),
-    "04_3": (lambda a: ex.check_ex_04_3(a, {200: [13.0, 14.1, 12.2], 800: [1.2, 1.0, 1.4], 5000: [0.9, 0.8, 1.0]}),
-             "shrinks", [None, 1, "grows", "Grows", "shrink"]),
-    "04_4": (lambda a: ex.check_ex_04_4(a, [0.020, 0.021, 0.019], [0.030, 0.031, 0.032]), "unseen_map1",
+    "04_3": (lambda a: ex.check_ex_04_3(a, RATIOS_10), "shrinks", [None, 1, "grows", "not decided", "Grows", "shrink"]),
+    "04_4": (lambda a: ex.check_ex_04_4(a, *HELD_OUT_10), "unseen_map1",
              [None, 1, "map2", "not decided", "MAP2", "unseen"]),
     "05_1": (lambda a: ex.check_ex_05_1(a, TRAIN_RUNS), {"curiosity": 0.75, "extrinsic": 0.5},
              [None, {"curiosity": None, "extrinsic": None}, {"curiosity": 1, "extrinsic": 1},
@@ -581,3 +586,78 @@ def test_07_no_verdict_from_fewer_than_ten_seeds_or_starts():
         assert all("too few to decide" in line and "decidedly" not in line for line in ex07.finding(result, "reflex"))
         assert "too few to decide" in ex07.ahead_everywhere(result)
     assert ex07.too_few_to_decide(study_result(10, 10)) is None
+
+
+# --- 00, 04 and 06: no verdict from fewer than 10 paired samples --------------------------------
+
+from explore_kit.course import ex00_quickstart as ex00  # noqa: E402
+from explore_kit.course import ex04_curiosity as ex04  # noqa: E402
+from explore_kit.course import ex06_generalization as ex06  # noqa: E402
+from explore_kit.evaluate import compare as compare_module  # noqa: E402
+from explore_kit.evaluate.intervals import MIN_PAIRED_SAMPLES  # noqa: E402
+
+
+def test_04_three_seeds_of_one_sign_decide_nothing_and_a_guess_is_not_rewarded():
+    map2, unseen = HELD_OUT_10[0][:3], HELD_OUT_10[1][:3]     # Map-1 east higher in all three
+    assert ex04.held_out_verdict(map2, unseen) == "not decided"
+    assert ex04.held_out_comparison(map2, unseen).endswith("too few to decide (n = 3 paired samples; 10 needed)")
+    assert not ex.check_ex_04_4("unseen_map1", map2, unseen).passed      # the sign of 3 seeds is a guess
+    assert ex.check_ex_04_4("not decided", map2, unseen).passed
+    few = {size: values[:3] for size, values in RATIOS_10.items()}
+    assert ex04.ratio_trend(few) == "not decided" and not ex.check_ex_04_3("shrinks", few).passed
+    assert ex.check_ex_04_3("not decided", few).passed
+    assert ex04.ratio_trend(RATIOS_10) == "shrinks" and ex04.ratio_trend_line(RATIOS_10).endswith("the ratio shrinks")
+
+
+def test_04_ten_seeds_whose_interval_holds_zero_are_not_decided():
+    rng = np.random.default_rng(0)
+    noise = rng.normal(0.02, 0.002, size=(2, 10))
+    assert ex04.held_out_verdict(*noise) == "not decided"
+    assert ex.check_ex_04_4("not decided", *noise).passed and not ex.check_ex_04_4("map2", *noise).passed
+
+
+def test_04_memory_of_a_replay_buffer_and_the_forward_model_run():
+    from explore_kit.learn.replay import ReplayBuffer
+
+    memory = ReplayBuffer(50, 200, np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        obs = rng.random(200, dtype=np.float32)
+        memory.add(obs, int(rng.integers(3)), 0.0, np.clip(obs + 0.01, 0, 1), False)
+    sets = {"familiar": memory.stored()}
+    _, history = ex04.train_forward_model(memory.head(20, np.random.default_rng(0)), 40, sets, every=20)
+    assert history["step"] == [0, 20, 40] and history[("familiar", "mse")][-1] < history[("familiar", "mse")][0]
+    with pytest.raises(ValueError, match="ints >= 1"):
+        ex04.train_forward_model(memory, 0, sets)
+    with pytest.raises(ValueError, match="Unknown region 'north'"):
+        ex04.collect("map1", 5, 0, region="north")
+    end = {(size, s): {"familiar": 1.0, "map2": 2.0 * size, "unseen_map1": 1.0} for size in (1, 3) for s in (0, 1)}
+    assert ex04.ratios_of(end) == {"map2": {1: [2.0, 2.0], 3: [6.0, 6.0]}, "unseen_map1": {1: [1.0, 1.0], 3: [1.0, 1.0]}}
+
+
+def results_of(mine, others: dict) -> dict:
+    """00's {policy: (rows, curves)} from explored m² per start."""
+    def rows(values):
+        return [{"explored_m2": float(v)} for v in values], None
+    return {ex00.POLICY_LABEL: rows(mine), **{name: rows(v) for name, v in others.items()}}
+
+
+def test_00_runs_enough_starts_for_a_verdict_and_names_no_winner_from_three():
+    assert ex00.N_COMPARE >= MIN_PAIRED_SAMPLES
+    lead = np.linspace(1.0, 3.0, 10)
+    three = ex00.baseline_verdicts(results_of(lead[:3] + 10, {"reflex": np.full(3, 10.0)}))
+    assert compare_module.verdict(three["reflex"]) == "too few to decide (n = 3 paired samples; 10 needed)"
+    ten = ex00.baseline_verdicts(results_of(lead + 10, {"reflex": np.full(10, 10.0)}))
+    assert compare_module.verdict(ten["reflex"]) == f"{ex00.POLICY_LABEL} explores more"
+    with pytest.raises(ValueError, match="folder's path"):
+        ex00.policy(True, "")
+    with pytest.raises(ValueError, match="int >= 1"):
+        ex00.recorded_test("x.pt", "x.rrd", 0, None)
+
+
+def test_00_reference_verdicts_are_compare_verdicts_of_the_report():
+    row = {"map": "m", "a": "curiosity", "b": "spin", "diff_m2": 0.4, "diff_ci_low": -0.4, "diff_ci_high": 1.2,
+           "decided": False}
+    report = {"comparisons": [row, {**row, "b": "random", "decided": True, "diff_ci_low": 0.1}]}
+    assert ex00.reference_verdicts(report, others=("spin",)) == ["m: curiosity − spin: +0.4 m² [-0.4, +1.2] → not decided"]
+

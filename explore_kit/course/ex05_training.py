@@ -3,6 +3,13 @@ measure with; every one is also named in `explore_kit.course.exercises`."""
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import hashlib
+import json
+import tempfile
+from pathlib import Path
+
 import numpy as np
 
 from explore_kit.course.scoreboard import NOT_DONE, exercise_check, check_prediction, is_int, is_number, wrong
@@ -70,3 +77,130 @@ def check_ex_05_4(answer, checks):
                      hint="the best check is the one with the largest explored_m2_mean; the last is checks[-1]",
                      answer=f"{expected:.2f} m²")
     return True, f"{expected:.2f} m² (best check {best:.2f}, last check {checks[-1]['explored_m2_mean']:.2f})"
+
+
+# --- the runs the notebook's sections share: planned cheaply in the set-up, made once ----------
+
+
+@dataclasses.dataclass(frozen=True)
+class RunPlan:
+    """Where the notebook's runs come from: `mode` (the header's table), the folder `out`, the
+    `seeds` and the run's config `cfg`. Hashable, so the functions below memoise on it."""
+    mode: str
+    out: Path
+    seeds: tuple
+    cfg: object
+
+
+_SCRATCH: list = []   # quick mode without a reference run: temporary folders, removed at exit
+
+
+@functools.lru_cache(maxsize=4)
+def run_plan(quick: bool, retrain: bool = False, train_episodes: int = 150) -> RunPlan:
+    """The plan of the header's table, without training: the reference run (quick: its first 2
+    seeds) unless `retrain` or there is none; else 2 seeds of `config.quick()` in a temporary
+    folder (quick) or `train_episodes` episodes of the paper's protocol in runs/ (full).
+    Memoised, so that every section gets the same plan (and the same temporary folder)."""
+    from explore_kit import config
+    from explore_kit.store import reference
+
+    if not is_int(train_episodes) or train_episodes < 1:
+        raise ValueError(f"train_episodes must be an int >= 1, not {train_episodes!r}.")
+    if reference.has_reference() and not retrain:
+        out = reference.RESULTS_DIR
+        seeds = tuple(json.loads((out / "summary.json").read_text())["seeds"])
+        cfg = config.from_dict(json.loads((out / "manifest.json").read_text())["config"])   # the run's own preset
+        if quick:                    # the tests: 2 of the reference run's seeds, fewer greedy re-runs
+            return RunPlan("reference run (quick: 2 seeds)", out, seeds[:2], cfg)
+        return RunPlan("reference run", out, seeds, cfg)
+    if quick:
+        _SCRATCH.append(tempfile.TemporaryDirectory(prefix="explore_kit_05_"))
+        return RunPlan("quick", Path(_SCRATCH[-1].name), (0, 1), config.quick())
+    paper = config.paper()
+    decay = round(paper.agent.epsilon_decay_episodes * train_episodes / paper.episodes)
+    cfg = dataclasses.replace(paper, episodes=train_episodes,
+                              agent=dataclasses.replace(paper.agent, epsilon_decay_episodes=decay))
+    digest = hashlib.sha1(json.dumps(cfg.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
+    return RunPlan("short training", Path("runs") / f"notebooks_{train_episodes}ep_{digest}", (0, 1), cfg)
+
+
+def side_by_side_recorder(path):
+    """The Map-2 test recording of both best policies, as `explore-kit reproduce` writes it (06 reads it)."""
+    from explore_kit.show.recording import Recorder
+
+    return Recorder(path, properties={"map": "map2", "reward": "both"}, blueprint="side_by_side")
+
+
+@functools.lru_cache(maxsize=4)
+def runs(plan: RunPlan) -> tuple[dict, dict]:
+    """(train_runs, validation): {reward: [log rows of each seed]} and {reward: [validation rows
+    of each seed]} of the plan's runs, training them first where the plan says so (quick: a
+    few seconds per run; short training: minutes, resumed where it stopped). Memoised: the
+    sections after the first call read them for free."""
+    from explore_kit import config
+    from explore_kit.experiments import reproduce
+    from explore_kit.learn import train
+    from explore_kit.store import layout
+
+    if plan.mode == "quick":
+        for seed in plan.seeds:
+            for reward in train.REWARDS:
+                train.train(plan.cfg, map="map1", reward=reward, seed=seed, progress=False,
+                            out_dir=layout.run_dir(plan.out, reward, seed))
+    elif plan.mode == "short training":
+        reproduce.reproduce(plan.out, seeds=plan.seeds, config=plan.cfg, resume=True,
+                            recorder_factory=side_by_side_recorder)
+    folder = layout.run_dir(plan.out, "curiosity", plan.seeds[0])
+    made_with = config.from_dict(json.loads((folder / "config.json").read_text())["config"])
+    if made_with != plan.cfg:
+        raise ValueError(f"{plan.out} was made with another config than the plan's.")
+    train_runs = {r: [train.read_log(layout.run_dir(plan.out, r, s) / train.LOG_FILE) for s in plan.seeds]
+                  for r in train.REWARDS}
+    validation = {r: [train.read_log(layout.run_dir(plan.out, r, s) / train.VALIDATION_FILE) for s in plan.seeds]
+                  for r in train.REWARDS}
+    return train_runs, validation
+
+
+@functools.lru_cache(maxsize=4)
+def random_baseline(cfg, episodes: int, seed: int = 0) -> tuple:
+    """`train.random_policy_baseline` on Map-1 with the runs' config: one row per episode
+    (steps of 0.1 s, explored m², ...). Memoised by arguments."""
+    from explore_kit.learn import train
+
+    return tuple(train.random_policy_baseline("map1", episodes=episodes, seed=seed, config=cfg))
+
+
+def last_mean(rows: list[dict], key: str, last: int) -> float:
+    """Mean of `key` over the last `last` log rows of one run (steps, m², ...)."""
+    if not is_int(last) or last < 1:
+        raise ValueError(f"last must be an int >= 1, not {last!r}.")
+    return float(np.mean([row[key] for row in rows[-last:]]))
+
+
+def paper_pick(rows: list[dict]) -> dict:
+    """The log row whose weights became best_paper.pt: the most steps, ties by explored area, the first such."""
+    return max(rows, key=lambda r: (r["steps"], r["coverage"]))
+
+
+def validation_pick(checks: list[dict]) -> dict:
+    """The validation row whose weights became best.pt: the highest mean explored area, the first such."""
+    return max(checks, key=lambda c: c["explored_m2_mean"])
+
+
+MIN_PAIRED = 10
+"""Fewer paired samples than this (seeds, or runs): no verdict, "too few to decide"."""
+
+
+def verdict(x, y, name_x: str, name_y: str, what: str, paired: bool = False) -> str:
+    """'name_x <what>' / 'name_y <what>' / 'not decided' from the 95 % bootstrap interval of
+    mean(x) - mean(y) (paired or over independent samples), with the interval; 'too few to
+    decide' with fewer than MIN_PAIRED samples on either side."""
+    from explore_kit.evaluate import intervals
+
+    n = min(len(x), len(y))
+    diff, lo, hi = intervals.difference_ci(np.asarray(x, float), np.asarray(y, float), paired=paired)
+    if n < MIN_PAIRED:
+        word = f"too few to decide (n = {n}, a verdict needs {MIN_PAIRED})"
+    else:
+        word = f"{name_x if diff > 0 else name_y} {what}" if intervals.decided(lo, hi) else "not decided"
+    return f"{word} ({diff:+.1f} [{lo:+.1f}, {hi:+.1f}])"

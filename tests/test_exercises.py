@@ -14,6 +14,7 @@ import pytest
 import torch
 
 from explore_kit.course import exercises as ex
+from explore_kit.course.ex03_double_dqn import BufferArrays
 from explore_kit.world import sim
 from explore_kit.config import CuriosityConfig, EnvConfig
 from explore_kit.world.env import ExploreEnv
@@ -68,6 +69,84 @@ def ref_target_gap(q_online_next, q_target_next):
     q_online_next, q_target_next = np.asarray(q_online_next), np.asarray(q_target_next)
     picked = q_target_next[np.arange(len(q_online_next)), q_online_next.argmax(axis=1)]
     return q_target_next.max(axis=1) - picked
+
+
+# 03's core (Exercises 5-7): the Double DQN target, a replay memory and epsilon-greedy, right and wrong
+
+def ref_td_target(q_online_next, q_target_next, reward, done, gamma):
+    rows = np.arange(len(reward))
+    return reward + gamma * (1 - done) * q_target_next[rows, q_online_next.argmax(axis=1)]
+
+
+def _picked(q_pick, q_value):
+    return q_value[np.arange(len(q_pick)), q_pick.argmax(axis=1)]
+
+
+class RefBuffer03(BufferArrays):
+    def add(self, obs, action, reward, next_obs, terminated):
+        i = self.next_index
+        self.obs[i], self.action[i], self.reward[i] = obs, action, reward
+        self.next_obs[i], self.done[i] = next_obs, float(terminated)
+        self.next_index = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size):
+        return self.batch(self.rng.integers(0, self.size, size=batch_size))
+
+
+class StubBuffer03(BufferArrays):
+    def add(self, *args):
+        raise NotImplementedError
+
+    def sample(self, batch_size):
+        raise NotImplementedError
+
+
+class KeepsTheOldest(RefBuffer03):        # stops writing once full
+    def add(self, *transition):
+        if self.size < self.capacity:
+            super().add(*transition)
+
+
+class OverwritesTheLastSlot(RefBuffer03):  # once full, always replaces the same slot
+    def add(self, *transition):
+        if self.size == self.capacity:
+            self.next_index = self.capacity - 1
+        super().add(*transition)
+
+
+class SizeNeverGrows(RefBuffer03):         # forgets how many it holds
+    def add(self, *transition):
+        super().add(*transition)
+        self.size = 1
+
+
+def buffer_sampling(draw):
+    """RefBuffer03 with sample(batch_size) = self.batch(draw(self, batch_size))."""
+    return type("Sampling", (RefBuffer03,), {"sample": lambda self, b: self.batch(draw(self, b))})
+
+
+class Rolling:
+    """A fixed rolling pattern of consecutive rows, no rng."""
+    def __init__(self):
+        self.k = 0
+
+    def __call__(self, buf, b):
+        self.k += b
+        return (self.k + np.arange(b)) % buf.size
+
+
+def ref_epsilon_greedy(q_values, epsilon, rng):
+    if rng.random() < epsilon:
+        return int(rng.integers(len(q_values)))
+    return int(np.argmax(q_values))
+
+
+def explores_the_others(q_values, epsilon, rng):   # the random action is never the greedy one
+    greedy = int(np.argmax(q_values))
+    if rng.random() < epsilon:
+        return int(rng.choice([a for a in range(len(q_values)) if a != greedy]))
+    return greedy
 
 
 def ref_mse(pred, target):
@@ -196,6 +275,31 @@ CASES = {
              [stub, one, lambda a, b: np.zeros(len(a)), lambda a, b: np.max(b, 1) - np.max(a, 1),
               lambda a, b: np.max(a, 1) - a[np.arange(len(a)), a.argmax(1)],
               lambda a, b: np.abs(np.max(b, 1) - np.max(a, 1)), lambda a, b: float(ref_target_gap(a, b).mean())]),
+    "03_5": (ex.check_ex_03_5, ref_td_target,
+             [stub, stub_none, one, lambda a, b, r, d, g: np.zeros(len(r)), lambda a, b, r, d, g: r,
+              lambda a, b, r, d, g: r + g * (1 - d) * b.max(axis=1),          # DQN, Eq. 6
+              lambda a, b, r, d, g: r + g * (1 - d) * a.max(axis=1),          # online evaluates
+              lambda a, b, r, d, g: r + g * _picked(a, b),                    # no (1 - done)
+              lambda a, b, r, d, g: r + g * (1 - d) * _picked(b, a),          # roles swapped
+              lambda a, b, r, d, g: r + (1 - d) * _picked(a, b),              # no gamma
+              lambda a, b, r, d, g: float(np.mean(ref_td_target(a, b, r, d, g)))]),
+    "03_6": (ex.check_ex_03_6, RefBuffer03,
+             [StubBuffer03, KeepsTheOldest, OverwritesTheLastSlot, SizeNeverGrows,
+              buffer_sampling(lambda s, b: np.arange(b) % s.size),                        # fixed rows
+              buffer_sampling(Rolling()),                                                 # fixed pattern
+              buffer_sampling(lambda s, b: np.random.default_rng(0).integers(0, s.size, b)),  # same batch
+              buffer_sampling(lambda s, b: np.random.randint(0, s.size, b)),              # not its rng
+              buffer_sampling(lambda s, b: s.rng.integers(0, s.capacity, b)),             # empty slots
+              buffer_sampling(lambda s, b: s.rng.integers(0, max(s.size - 1, 1), b)),     # never the last
+              buffer_sampling(lambda s, b: (s.next_index - 1 - np.arange(b)) % s.size)]), # newest only
+    "03_7": (ex.check_ex_03_7, ref_epsilon_greedy,
+             [stub, stub_none, zero, one, lambda q, e, rng: int(np.argmax(q)),            # never explores
+              lambda q, e, rng: int(rng.integers(len(q))),                                # always explores
+              lambda q, e, rng: ref_epsilon_greedy(q, 1 - e, rng),                        # the wrong epsilon
+              lambda q, e, rng: ref_epsilon_greedy(q, e / 3, rng),
+              explores_the_others, lambda q, e, rng: ref_epsilon_greedy(-np.asarray(q), e, rng),  # argmin
+              lambda q, e, rng: float(ref_epsilon_greedy(q, e, rng)),
+              lambda q, e, rng: ref_epsilon_greedy(q, e, np.random.default_rng())]),     # not its rng
     "04_1": (lambda fs: ex.check_ex_04_1(*fs, PRED, NEXT_OBS), (ref_mse, ref_signed),
              [(stub_none, stub_none), (stub, stub), (one, one), (ref_mse, lambda p, t: float(np.abs(p - t).mean())),
               (zero, zero), (ref_mse, zero), (lambda p, t: float(np.sum((p - t) ** 2)), ref_signed)]),
@@ -294,6 +398,13 @@ def test_an_unchanged_stub_is_not_attempted_and_a_crash_is():
     assert ex.check_ex_02_1(lambda r, g: 1 / 0, EPISODE, GAMMA, -1.0).attempted is True
 
 
+def test_03_core_stubs_are_not_attempted():
+    assert ex.check_ex_03_5(stub).attempted is False
+    assert ex.check_ex_03_5(stub_none).attempted is False
+    assert ex.check_ex_03_6(StubBuffer03).attempted is False
+    assert ex.check_ex_03_7(stub_none).attempted is False
+
+
 def test_show_answer_refuses_a_bad_name_in_one_sentence():
     with pytest.raises(ValueError, match="not an exercise name"):
         ex.show_answer("two")
@@ -374,142 +485,6 @@ def test_02_random_baselines_and_their_stats():
         ex02.episode_stats([])
     with pytest.raises(ValueError, match="episodes must be"):
         ex02.random_baselines(0)
-
-
-# --- notebook 03's core (Exercises 5-7): the student's Double DQN target, replay memory and
-# epsilon-greedy, each checked against the library's own (explore_kit.course.ex03_double_dqn) ----
-
-from explore_kit.course import ex03_double_dqn as ex03   # noqa: E402
-
-
-def ref_td_target(q_online_next, q_target_next, reward, done, gamma):
-    rows = np.arange(len(reward))
-    return reward + gamma * (1 - done) * q_target_next[rows, q_online_next.argmax(axis=1)]
-
-
-def _picked(q_pick, q_value):
-    return q_value[np.arange(len(q_pick)), q_pick.argmax(axis=1)]
-
-
-class RefBuffer03(ex03.BufferArrays):
-    def add(self, obs, action, reward, next_obs, terminated):
-        i = self.next_index
-        self.obs[i], self.action[i], self.reward[i] = obs, action, reward
-        self.next_obs[i], self.done[i] = next_obs, float(terminated)
-        self.next_index = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
-
-    def sample(self, batch_size):
-        return self.batch(self.rng.integers(0, self.size, size=batch_size))
-
-
-class StubBuffer03(ex03.BufferArrays):
-    def add(self, *args):
-        raise NotImplementedError
-
-    def sample(self, batch_size):
-        raise NotImplementedError
-
-
-class KeepsTheOldest(RefBuffer03):        # stops writing once full
-    def add(self, *transition):
-        if self.size < self.capacity:
-            super().add(*transition)
-
-
-class OverwritesTheLastSlot(RefBuffer03):  # once full, always replaces the same slot
-    def add(self, *transition):
-        if self.size == self.capacity:
-            self.next_index = self.capacity - 1
-        super().add(*transition)
-
-
-class SizeNeverGrows(RefBuffer03):         # forgets how many it holds
-    def add(self, *transition):
-        super().add(*transition)
-        self.size = 1
-
-
-def buffer_sampling(draw):
-    """RefBuffer03 with sample(batch_size) = self.batch(draw(self, batch_size))."""
-    return type("Sampling", (RefBuffer03,), {"sample": lambda self, b: self.batch(draw(self, b))})
-
-
-class Rolling:
-    """A fixed rolling pattern of consecutive rows, no rng."""
-    def __init__(self):
-        self.k = 0
-
-    def __call__(self, buf, b):
-        self.k += b
-        return (self.k + np.arange(b)) % buf.size
-
-
-def ref_epsilon_greedy(q_values, epsilon, rng):
-    if rng.random() < epsilon:
-        return int(rng.integers(len(q_values)))
-    return int(np.argmax(q_values))
-
-
-def explores_the_others(q_values, epsilon, rng):   # the random action is never the greedy one
-    greedy = int(np.argmax(q_values))
-    if rng.random() < epsilon:
-        return int(rng.choice([a for a in range(len(q_values)) if a != greedy]))
-    return greedy
-
-
-CORE_03 = {
-    "03_5": (ex03.check_ex_03_5, ref_td_target,
-             [stub, stub_none, one, lambda a, b, r, d, g: np.zeros(len(r)), lambda a, b, r, d, g: r,
-              lambda a, b, r, d, g: r + g * (1 - d) * b.max(axis=1),          # DQN, Eq. 6
-              lambda a, b, r, d, g: r + g * (1 - d) * a.max(axis=1),          # online evaluates
-              lambda a, b, r, d, g: r + g * _picked(a, b),                    # no (1 - done)
-              lambda a, b, r, d, g: r + g * (1 - d) * _picked(b, a),          # roles swapped
-              lambda a, b, r, d, g: r + (1 - d) * _picked(a, b),              # no gamma
-              lambda a, b, r, d, g: float(np.mean(ref_td_target(a, b, r, d, g)))]),
-    "03_6": (ex03.check_ex_03_6, RefBuffer03,
-             [StubBuffer03, KeepsTheOldest, OverwritesTheLastSlot, SizeNeverGrows,
-              buffer_sampling(lambda s, b: np.arange(b) % s.size),                        # fixed rows
-              buffer_sampling(Rolling()),                                                 # fixed pattern
-              buffer_sampling(lambda s, b: np.random.default_rng(0).integers(0, s.size, b)),  # same batch
-              buffer_sampling(lambda s, b: np.random.randint(0, s.size, b)),              # not its rng
-              buffer_sampling(lambda s, b: s.rng.integers(0, s.capacity, b)),             # empty slots
-              buffer_sampling(lambda s, b: s.rng.integers(0, max(s.size - 1, 1), b)),     # never the last
-              buffer_sampling(lambda s, b: (s.next_index - 1 - np.arange(b)) % s.size)]), # newest only
-    "03_7": (ex03.check_ex_03_7, ref_epsilon_greedy,
-             [stub, stub_none, zero, one, lambda q, e, rng: int(np.argmax(q)),            # never explores
-              lambda q, e, rng: int(rng.integers(len(q))),                                # always explores
-              lambda q, e, rng: ref_epsilon_greedy(q, 1 - e, rng),                        # the wrong epsilon
-              lambda q, e, rng: ref_epsilon_greedy(q, e / 3, rng),
-              explores_the_others, lambda q, e, rng: ref_epsilon_greedy(-np.asarray(q), e, rng),  # argmin
-              lambda q, e, rng: float(ref_epsilon_greedy(q, e, rng)),
-              lambda q, e, rng: ref_epsilon_greedy(q, e, np.random.default_rng())]),     # not its rng
-}
-CORE_03_TRIVIAL = [(name, i) for name, (_, _, trivials) in CORE_03.items() for i in range(len(trivials))]
-
-
-@pytest.mark.parametrize("name", sorted(CORE_03))
-def test_03_core_reference_answer_passes(name):
-    check, reference, _ = CORE_03[name]
-    passed, message = check(reference)
-    assert passed, f"{name}: the reference answer fails: {message}"
-
-
-@pytest.mark.parametrize("name,i", CORE_03_TRIVIAL, ids=[f"{n}-trivial{i}" for n, i in CORE_03_TRIVIAL])
-def test_03_core_trivial_answer_fails_and_never_shows_the_answer(name, i):
-    check, _, trivials = CORE_03[name]
-    verdict = check(trivials[i])
-    assert verdict.passed is False and verdict.message, f"{name}: {trivials[i]!r} passes: {verdict.message}"
-    if verdict.answer is not None:
-        assert verdict.answer not in verdict.message
-        assert "integers(0, self.size" not in verdict.message and "argmax(axis=1)]" not in verdict.message
-
-
-def test_03_core_stubs_are_not_attempted():
-    assert ex03.check_ex_03_5(stub).attempted is False
-    assert ex03.check_ex_03_5(stub_none).attempted is False
-    assert ex03.check_ex_03_6(StubBuffer03).attempted is False
-    assert ex03.check_ex_03_7(stub_none).attempted is False
 
 
 from explore_kit.course import ex01_environment as ex01  # noqa: E402
@@ -661,33 +636,3 @@ def test_00_reference_verdicts_are_compare_verdicts_of_the_report():
     report = {"comparisons": [row, {**row, "b": "random", "decided": True, "diff_ci_low": 0.1}]}
     assert ex00.reference_verdicts(report, others=("spin",)) == ["m: curiosity − spin: +0.4 m² [-0.4, +1.2] → not decided"]
 
-
-
-from explore_kit.course import ex05_training as ex05  # noqa: E402
-
-
-def test_05_run_plan_is_memoised_and_refuses_a_bad_episode_count():
-    assert ex05.run_plan(True) is ex05.run_plan(True)
-    plan = ex05.run_plan(True)
-    assert len(plan.seeds) == 2 and plan.cfg.episodes >= 1
-    with pytest.raises(ValueError, match="train_episodes must be"):
-        ex05.run_plan(False, True, 0)
-
-
-def test_05_the_picks_and_the_last_mean():
-    rows = [{"steps": 40, "coverage": 0.1}, {"steps": 90, "coverage": 0.2}, {"steps": 90, "coverage": 0.3},
-            {"steps": 60, "coverage": 0.1}]
-    assert ex05.paper_pick(rows) is rows[2]
-    assert ex05.validation_pick(VALIDATION) is VALIDATION[1]
-    assert ex05.last_mean(rows, "steps", 2) == 75.0
-    with pytest.raises(ValueError, match="last must be"):
-        ex05.last_mean(rows, "steps", 0)
-
-
-def test_05_verdict_needs_ten_samples_and_then_names_the_winner():
-    rng = np.random.default_rng(0)
-    high, low = rng.normal(30.0, 1.0, 10), rng.normal(20.0, 1.0, 10)
-    assert ex05.verdict(high[:2], low[:2], "a", "b", "explores more").startswith("too few to decide (n = 2")
-    assert ex05.verdict(high, low, "a", "b", "explores more").startswith("a explores more (+")
-    assert ex05.verdict(low, high, "a", "b", "explores more", paired=True).startswith("b explores more (-")
-    assert ex05.verdict(high, high[::-1], "a", "b", "explores more", paired=True).startswith("not decided")

@@ -59,7 +59,8 @@ def test_the_reference_pieces_give_the_librarys_training_bit_for_bit():
     library, library_agent = ex03.train_your_agent(config=config)
     assert same_rows(mine, library)
     assert sum(not math.isnan(r["loss_q"]) for r in mine) >= 4     # it learned, not only drove
-    assert np.array_equal(ex03.greedy_explored(agent, config, 3), ex03.greedy_explored(library_agent, config, 3))
+    mine_greedy, library_greedy = ex03.greedy_episodes(agent, config, 3), ex03.greedy_episodes(library_agent, config, 3)
+    assert all(np.array_equal(mine_greedy[k], library_greedy[k]) for k in mine_greedy)
 
 
 def test_a_wrong_piece_changes_the_training():
@@ -113,10 +114,11 @@ def test_the_buffer_storage_refuses_a_bad_capacity():
         ex03.BufferArrays(0, 200, np.random.default_rng(0))
 
 
-def test_greedy_explored_gives_one_area_per_validation_start_and_refuses_too_many():
+def test_greedy_episodes_give_one_episode_per_validation_start_and_refuse_too_many():
     config = ex03.lab_config(1)
     agent = ex03.PluggedAgent(config.agent, seed=0)
-    area = ex03.greedy_explored(agent, config, 4)
-    assert area.shape == (4,) and (area > 0).all()
+    greedy = ex03.greedy_episodes(agent, config, 4)
+    assert all(v.shape == (4,) for v in greedy.values()) and (greedy["explored_m2"] > 0).all()
+    assert ((greedy["steps"] == config.env.max_steps) | greedy["collided"]).all()
     with pytest.raises(ValueError, match="validation starts, fewer than"):
-        ex03.greedy_explored(agent, config, 10_000)
+        ex03.greedy_episodes(agent, config, 10_000)

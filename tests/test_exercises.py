@@ -636,3 +636,40 @@ def test_00_reference_verdicts_are_compare_verdicts_of_the_report():
     report = {"comparisons": [row, {**row, "b": "random", "decided": True, "diff_ci_low": 0.1}]}
     assert ex00.reference_verdicts(report, others=("spin",)) == ["m: curiosity − spin: +0.4 m² [-0.4, +1.2] → not decided"]
 
+
+def test_06_ex1_verdict_needs_ten_starts_and_its_check_does_not_reward_a_guess():
+    lead = {"best.pt": np.linspace(20, 22, 10), "best_paper.pt": np.linspace(10, 12, 10), "last.pt": np.full(10, 15.0)}
+    assert ex06.ex1_verdict(lead).endswith("best.pt explores more")
+    few = {name: v[:3] for name, v in lead.items()}
+    assert ex06.ex1_verdict(few).endswith("too few to decide (n = 3 paired samples; 10 needed)")
+    assert ex.check_ex_06_1("best.pt", lead).passed and not ex.check_ex_06_1("last.pt", lead).passed
+
+
+from explore_kit.course import ex05_training as ex05  # noqa: E402
+
+
+def test_05_run_plan_is_memoised_and_refuses_a_bad_episode_count():
+    assert ex05.run_plan(True) is ex05.run_plan(True)
+    plan = ex05.run_plan(True)
+    assert len(plan.seeds) == 2 and plan.cfg.episodes >= 1
+    with pytest.raises(ValueError, match="train_episodes must be"):
+        ex05.run_plan(False, True, 0)
+
+
+def test_05_the_picks_and_the_last_mean():
+    rows = [{"steps": 40, "coverage": 0.1}, {"steps": 90, "coverage": 0.2}, {"steps": 90, "coverage": 0.3},
+            {"steps": 60, "coverage": 0.1}]
+    assert ex05.paper_pick(rows) is rows[2]
+    assert ex05.validation_pick(VALIDATION) is VALIDATION[1]
+    assert ex05.last_mean(rows, "steps", 2) == 75.0
+    with pytest.raises(ValueError, match="last must be"):
+        ex05.last_mean(rows, "steps", 0)
+
+
+def test_05_verdict_needs_ten_samples_and_then_names_the_winner():
+    rng = np.random.default_rng(0)
+    high, low = rng.normal(30.0, 1.0, 10), rng.normal(20.0, 1.0, 10)
+    assert ex05.verdict(high[:2], low[:2], "a", "b", "explores more").startswith("too few to decide (n = 2")
+    assert ex05.verdict(high, low, "a", "b", "explores more").startswith("a explores more (+")
+    assert ex05.verdict(low, high, "a", "b", "explores more", paired=True).startswith("b explores more (-")
+    assert ex05.verdict(high, high[::-1], "a", "b", "explores more", paired=True).startswith("not decided")

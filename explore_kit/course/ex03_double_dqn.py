@@ -1,7 +1,7 @@
 """The checks of notebooks/03_double_dqn.ipynb's exercises (`check_ex_03_K`) and the helpers they
-measure with. Exercises 1-4 are also named in `explore_kit.course.exercises`; 5-7 (the core a
-student writes: the Double DQN target, the replay memory, epsilon-greedy) are called from here,
-and `train_your_agent` plugs them into the paper's training loop on the twin world."""
+measure with; every one is also named in `explore_kit.course.exercises`. Exercises 5-7 are the
+core a student writes (the Double DQN target, the replay memory, epsilon-greedy), and
+`train_your_agent` plugs those pieces into the paper's training loop on the twin world."""
 
 from __future__ import annotations
 
@@ -452,10 +452,11 @@ def train_your_agent(td_target=None, buffer_class=None, epsilon_greedy=None, con
     return rows, agent
 
 
-def greedy_explored(agent, config=None, n_starts: int = 10) -> np.ndarray:
-    """Explored area [m²] of the agent's greedy policy (no exploration, no learning) from each of
-    the first `n_starts` fixed validation starts of Map-1, in config's world (default
-    `lab_config()`): one value per start, in the starts' order, so two agents pair by start."""
+def greedy_episodes(agent, config=None, n_starts: int = 10) -> dict:
+    """The agent's greedy policy (no exploration, no learning) from each of the first `n_starts`
+    fixed validation starts of Map-1, in config's world (default `lab_config()`):
+    {"explored_m2" [m²], "steps", "collided"}, arrays of one value per start in the starts'
+    order, so two agents pair by start."""
     from explore_kit.learn.policies import QPolicy
     from explore_kit.world.env import ExploreEnv
     from explore_kit.world.episodes import run_test_episode
@@ -468,9 +469,10 @@ def greedy_explored(agent, config=None, n_starts: int = 10) -> np.ndarray:
     env = ExploreEnv("map1", config.env, sim=config.env.sim)
     try:
         policy = QPolicy(agent.online)
-        return np.array([run_test_episode(env, policy, pose).row["explored_m2"] for pose in starts])
+        rows = [run_test_episode(env, policy, pose).row for pose in starts]
     finally:
         env.close()
+    return {key: np.array([row[key] for row in rows]) for key in ("explored_m2", "steps", "collided")}
 
 
 def first_vs_last(rows: list[dict], key: str, n: int = 20) -> dict:

@@ -35,7 +35,8 @@ from explore_kit.course.ex01_environment import (measured_turn_deg, check_ex_01_
 from explore_kit.course.ex02_rl_loop import (check_ex_02_1, check_ex_02_2, check_ex_02_3, explorer,  # noqa: F401
                                              replay_return, check_ex_02_4)
 from explore_kit.course.ex03_double_dqn import (library_targets, check_ex_03_3, expected_max_of_normals,  # noqa: F401
-                                                check_ex_03_1, check_ex_03_2, check_ex_03_4)
+                                                check_ex_03_1, check_ex_03_2, check_ex_03_4, check_ex_03_5,
+                                                check_ex_03_6, check_ex_03_7)
 from explore_kit.course.ex04_curiosity import (check_ex_04_1, check_ex_04_2, check_ex_04_3,  # noqa: F401
                                                held_out_verdict, check_ex_04_4)
 from explore_kit.course.ex05_training import (check_ex_05_1, check_ex_05_2, check_ex_05_3, check_ex_05_4)  # noqa: F401

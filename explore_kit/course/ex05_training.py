@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from explore_kit.evaluate import intervals
 from explore_kit.course.scoreboard import NOT_DONE, exercise_check, check_prediction, is_int, is_number, wrong
 
 
@@ -187,7 +188,7 @@ def validation_pick(checks: list[dict]) -> dict:
     return max(checks, key=lambda c: c["explored_m2_mean"])
 
 
-MIN_PAIRED = 10
+MIN_PAIRED = intervals.MIN_PAIRED_SAMPLES
 """Fewer paired samples than this (seeds, or runs): no verdict, "too few to decide"."""
 
 
@@ -195,12 +196,8 @@ def verdict(x, y, name_x: str, name_y: str, what: str, paired: bool = False) -> 
     """'name_x <what>' / 'name_y <what>' / 'not decided' from the 95 % bootstrap interval of
     mean(x) - mean(y) (paired or over independent samples), with the interval; 'too few to
     decide' with fewer than MIN_PAIRED samples on either side."""
-    from explore_kit.evaluate import intervals
-
     n = min(len(x), len(y))
     diff, lo, hi = intervals.difference_ci(np.asarray(x, float), np.asarray(y, float), paired=paired)
-    if n < MIN_PAIRED:
-        word = f"too few to decide (n = {n}, a verdict needs {MIN_PAIRED})"
-    else:
-        word = f"{name_x if diff > 0 else name_y} {what}" if intervals.decided(lo, hi) else "not decided"
+    word = intervals.too_few(n) or (f"{name_x if diff > 0 else name_y} {what}"
+                                    if intervals.decided(lo, hi, n) else "not decided")
     return f"{word} ({diff:+.1f} [{lo:+.1f}, {hi:+.1f}])"

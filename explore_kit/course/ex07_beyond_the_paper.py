@@ -9,6 +9,7 @@ from typing import Callable
 import numpy as np
 import torch
 
+from explore_kit.evaluate import intervals
 from explore_kit.course.scoreboard import NOT_DONE, exercise_check, is_number, wrong
 
 
@@ -93,7 +94,7 @@ def check_ex_07_3(answer, table, map_name: str = "map2", baseline: str = "reflex
 
 # --- the study's finding, printed from its intervals (section 3) -------------------------------
 
-MIN_PAIRED = 10
+MIN_PAIRED = intervals.MIN_PAIRED_SAMPLES
 """Fewer seeds or fewer test starts than this: no verdict is printed ("too few to decide")."""
 
 

@@ -186,6 +186,20 @@ def test_the_handout_holds_the_notebooks_readme_glossary_and_marked_results(hand
     assert marker["bytes"] < 40e6   # a subset: results/ is 69 MB
 
 
+def test_every_results_file_a_notebook_names_is_in_the_handout(handout):
+    """A cheap guard for RESULTS_FILES (measured by tracing the notebooks): each file name in the
+    notebooks' code or their course modules that results/ holds is in the handout's results/."""
+    literal = re.compile(r"""["']([\w./-]+\.(?:json|md|csv|rrd|png|pt|npz))["']""")
+    texts = [source(c) for p in sorted((ROOT / "notebooks").glob("*.ipynb"))
+             for c in json.loads(p.read_text())["cells"] if c["cell_type"] == "code"]
+    texts += [p.read_text() for p in sorted((ROOT / "explore_kit" / "course").glob("ex*.py"))]
+    named = {Path(name).name for text in texts for name in literal.findall(text)}
+    in_results = {p.name for p in (ROOT / "results").rglob("*") if p.is_file()}
+    in_handout = {p.name for p in (handout / "results").rglob("*") if p.is_file()}
+    assert len(named & in_results) >= 10
+    assert sorted((named & in_results) - in_handout) == []
+
+
 def test_a_notebook_in_the_handout_finds_its_results_without_a_checkout(handout, tmp_path, monkeypatch):
     monkeypatch.delenv(reference.RESULTS_ENV_VAR, raising=False)
     monkeypatch.setattr(reference, "_CHECKOUT", tmp_path / "no_checkout")   # as after a pip install

@@ -44,7 +44,7 @@ RESULTS_FILES = (
     "curiosity_seed0/config.json", "curiosity_seed0/last.pt",   # 06
     "curiosity_seed0/best.pt", "extrinsic_seed0/best.pt", "*_seed[0-2]/best_paper.pt",   # 00, 05, 06
     "baselines/*", "test_map2.rrd",   # 06 (and 00 in full mode)
-    "sim_to_sim.md", "worlds_agree.md",   # 01
+    "sim_to_sim.md", "worlds_agree.md", "worlds_agree.json", "twin_floor.json",   # 01
     "study/study.json", "study/study_iqm.png",   # 07
     "explorer/compare.json", "explorer/seed0/train.csv", "explorer/seed0/validation.csv",   # 08
 )

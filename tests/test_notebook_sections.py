@@ -19,10 +19,6 @@ import pytest
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
 IPYTHON_NAMES = {"display", "get_ipython", "In", "Out", "_"}
-NOT_YET = {"00_quickstart", "01_environment", "02_rl_loop", "03_double_dqn", "04_curiosity",
-           "05_training", "06_generalization", "08_what_it_takes_to_explore"}
-"""Notebooks whose sections still read names from other sections (issue 22, item 6): expected to
-fail, strictly, so that each one leaves this set in the commit that fixes it."""
 
 
 def cell_text(cell: dict) -> str:
@@ -90,9 +86,7 @@ def names_from_elsewhere(notebook: dict) -> list[str]:
     return problems
 
 
-@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.xfail(strict=True, reason="not yet"))
-                                  if p.stem in NOT_YET else p for p in NOTEBOOKS],
-                         ids=[p.stem for p in NOTEBOOKS])
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_each_section_runs_after_the_set_up_alone(path):
     problems = names_from_elsewhere(json.loads(path.read_text()))
     assert not problems, (f"{path.name}: these sections read names bound only in another section "

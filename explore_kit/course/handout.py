@@ -156,8 +156,9 @@ def fill(folder: Path, source: Path) -> Handout:
 
 def write_handout(out: Path, source: Path | None = None) -> Handout:
     """Write the handout into the new or empty folder `out` (see the module's docstring) from
-    `source` (default: see `find_source`). Bad input is a ValueError in one sentence, raised
-    before anything is written; `out` is left as it was if anything fails."""
+    `source` (default: see `find_source`). Bad input is a ValueError in one sentence: a bad
+    `out` or `source` before anything is written, a bad LAB.md, notebook or results/ before the
+    partial folder is renamed to `out`, so that `out` is left as it was."""
     source = find_source(source)
     out = Path(out)
     check_out(out, source)

@@ -405,6 +405,16 @@ def test_03_core_stubs_are_not_attempted():
     assert ex.check_ex_03_7(stub_none).attempted is False
 
 
+@pytest.mark.parametrize("name", ["03_5", "03_6", "03_7"])
+def test_03_core_wrong_tries_never_show_the_answer(name):
+    check, _, trivials = CASES[name]
+    for answer in trivials:
+        verdict = check(answer)
+        assert not verdict.passed
+        if verdict.answer is not None:
+            assert verdict.answer not in verdict.message and verdict.answer not in (verdict.hint or "")
+
+
 def test_show_answer_refuses_a_bad_name_in_one_sentence():
     with pytest.raises(ValueError, match="not an exercise name"):
         ex.show_answer("two")

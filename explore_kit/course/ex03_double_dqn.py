@@ -249,8 +249,9 @@ def check_ex_03_6(buffer_class: Callable, capacity: int = 50, batch_size: int = 
     from explore_kit.learn.replay import ReplayBuffer
 
     obs_dim = 4
-    hint = ("add: write row next_index, then next_index = (next_index + 1) % capacity and size = "
-            "min(size + 1, capacity); sample: index = self.rng.integers(0, self.size, batch_size)")
+    hint = ("add: write the row at next_index, then move next_index on by one, wrapping round at "
+            "capacity, and let size grow up to capacity; sample: uniform random row numbers below "
+            "size, drawn with self.rng, turned into a Batch by self.batch")
     answer = ("add: i = self.next_index; write the five fields at row i; self.next_index = (i + 1) % "
               "self.capacity; self.size = min(self.size + 1, self.capacity). sample: return "
               "self.batch(self.rng.integers(0, self.size, size=batch_size))")
@@ -326,8 +327,8 @@ def check_ex_03_7(epsilon_greedy: Callable, draws: int = 3000):
     each place, drawn by its rng."""
     cases = [((0.1, 0.9, -0.3), 0.0), ((2.0, -1.0, 0.5), 0.25), ((-5.0, -7.0, -2.0), 0.6),
              ((0.3, 0.2, 0.1), 1.0)]
-    hint = ("with probability epsilon (rng.random() < epsilon) a uniformly random action of all 3 "
-            "(rng.integers(3)), else the argmax of q_values")
+    hint = ("one uniform draw of rng decides whether to explore (probability epsilon); exploring picks "
+            "any of the 3 actions uniformly, the greedy one included; else the argmax of q_values")
     answer = ("if rng.random() < epsilon: return int(rng.integers(len(q_values))); "
               "return int(np.argmax(q_values))")
     for k, (q, epsilon) in enumerate(cases):

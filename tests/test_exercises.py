@@ -683,3 +683,23 @@ def test_05_verdict_needs_ten_samples_and_then_names_the_winner():
     assert ex05.verdict(high, low, "a", "b", "explores more").startswith("a explores more (+")
     assert ex05.verdict(low, high, "a", "b", "explores more", paired=True).startswith("b explores more (-")
     assert ex05.verdict(high, high[::-1], "a", "b", "explores more", paired=True).startswith("not decided")
+
+
+def test_06_helpers_read_a_report_and_refuse_what_is_not_there():
+    c = {"map": "map2", "a": "curiosity", "b": "reflex", "diff_m2": -7.7, "diff_ci_low": -10.6, "diff_ci_high": -4.9,
+         "decided": True, "paired_samples": 50}
+    report = {"maps": [{"map": "map2"}, {"map": "real/depot"}], "rows": [{"map": "map2"}, {"map": "real/depot"}],
+              "comparisons": [c, {**c, "b": "curiosity (paper pick)"}, {**c, "a": "curiosity (paper pick)", "b": "spin"},
+                              {**c, "map": "real/depot"}]}
+    assert ex06.comparison(report, "map2", "curiosity", "reflex") is c
+    assert ex06.say(c) == "curiosity − reflex: -7.7 m² [-10.6, -4.9] → reflex explores more"
+    assert ex06.say({**c, "paired_samples": 3}).endswith("too few to decide (n = 3 paired samples; 10 needed)")
+    kept = ex06.one_map(report, "map2", ex06.key_pair)
+    assert [(k["a"], k["b"]) for k in kept["comparisons"]] == [("curiosity", "reflex"), ("curiosity", "curiosity (paper pick)")]
+    assert kept["maps"] == [{"map": "map2"}] and kept["rows"] == [{"map": "map2"}]
+    with pytest.raises(ValueError, match="no comparison of 'curiosity' against 'wall'"):
+        ex06.comparison(report, "map2", "curiosity", "wall")
+    with pytest.raises(ValueError, match="train_episodes must be"):
+        ex06.runs(True, False, 0)
+    with pytest.raises(ValueError, match="at least two weights files"):
+        ex06.ex1_verdict({"best.pt": np.ones(10)})

@@ -65,7 +65,7 @@ def sim_to_sim(trained_in_twin, trained_in_pybullet, seeds, maps=TEST_MAPS) -> d
                 "pybullet_trained_m2": float(pyb.explored_m2.mean()),
                 "diff_m2": diff, "diff_ci_low": low, "diff_ci_high": high,
                 "relative": diff / float(pyb.explored_m2.mean()),
-                "decided": decided(low, high),
+                "decided": decided(low, high, int(twin.explored_m2.shape[1])),
                 "twin_trained_steps": float(twin.steps.mean()),
                 "pybullet_trained_steps": float(pyb.steps.mean()),
                 "twin_trained_collisions": int(twin.collided.sum()),

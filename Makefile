@@ -43,6 +43,18 @@ lab: $(LAB_STAMP)          ## JupyterLab on the notebooks
 student: $(STAMP)          ## the student edition of the notebooks (answers removed, checks kept) in runs/student/
 	$(BIN)/python scripts/student_edition.py --out runs/student
 
+.PHONY: book book-test
+BOOK_STAMP := $(VENV)/.installed-book
+$(BOOK_STAMP): $(STAMP)
+	$(BIN)/python -m pip install -q -e ".[book]"
+	touch $(BOOK_STAMP)
+
+book: $(BOOK_STAMP)        ## the book: the notebooks run in full mode on results/ and the docs, as a static site in book/_build/html
+	$(BIN)/python book/build.py
+
+book-test: $(BOOK_STAMP)   ## the built book in headless Chromium (needs chromium): every page loads offline, no broken link or image, the viewer draws
+	EXPLORE_KIT_BOOK_TEST=1 $(BIN)/python -m pytest -q tests/test_book.py
+
 OUT ?= wheelhouse
 wheelhouse: $(LAB_STAMP)   ## the wheels of a lab install for one platform, to install offline: make wheelhouse PLATFORM=win_amd64 OUT=DIR
 	$(BIN)/explore-kit wheelhouse --out $(OUT) $(if $(PLATFORM),--platform $(PLATFORM))

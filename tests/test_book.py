@@ -13,6 +13,7 @@ the built book, Debian's chromium and Playwright (no browser download), and fail
 from __future__ import annotations
 
 import functools
+import io
 import http.server
 import os
 import shutil
@@ -192,27 +193,32 @@ def test_every_page_loads_offline_with_no_broken_link_or_image(site):
 def test_the_viewer_page_draws_the_reference_recording(site):
     from playwright.sync_api import sync_playwright
     from PIL import Image
-    import io
 
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(QuietHandler, directory=str(site)))
     threading.Thread(target=server.serve_forever, daemon=True).start()
-    errors = []
+    base = f"http://127.0.0.1:{server.server_address[1]}/"
+    problems = []
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=chromium(), args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1200, "height": 800})
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto(f"http://127.0.0.1:{server.server_address[1]}/viewer.html?rrd=recordings/test_map2.rrd")
-            canvas = page.locator("#viewer canvas")
-            canvas.wait_for(timeout=60_000)
+            page.route("**/*", lambda r: r.continue_() if r.request.url.startswith((base, "data:", "blob:"))
+                       else (problems.append(f"asks the network for {r.request.url}"), r.abort()))
+            page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+            page.on("console", lambda m: m.type == "error" and problems.append(f"console error: {m.text}"))
+            page.goto(base + "viewer.html?rrd=recordings/test_map2.rrd")
             page.wait_for_function("() => { const c = document.querySelector('#viewer canvas');"
                                    " return c && c.width > 100 && c.height > 100; }", timeout=120_000)
-            page.wait_for_timeout(8_000)  # the Wasm starts and the recording streams in
-            shot = Image.open(io.BytesIO(canvas.screenshot())).convert("RGB")
+            page.wait_for_timeout(10_000)  # the Wasm starts and the recording streams in
+            box = page.evaluate("() => { const r = document.querySelector('#viewer canvas').getBoundingClientRect();"
+                                " return {x: r.x, y: r.y, width: r.width, height: r.height}; }")
+            shot = Image.open(io.BytesIO(page.screenshot(clip=box, timeout=90_000)))
             browser.close()
     finally:
         server.shutdown()
         server.server_close()
-    assert errors == [], errors
-    colours = len(set(shot.resize((200, 130)).getdata()))
-    assert colours > 20, f"the viewer's canvas is (nearly) one flat colour ({colours} colours)"
+    assert problems == [], problems
+    # The maps' walls are black: a few % of the canvas (an empty or failed viewer has 0.2 %).
+    grey = shot.convert("L").histogram()
+    dark = sum(grey[:60]) / sum(grey)
+    assert dark > 0.02, f"the viewer's canvas shows no map ({dark:.1%} dark pixels)"

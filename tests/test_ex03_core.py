@@ -122,3 +122,17 @@ def test_greedy_episodes_give_one_episode_per_validation_start_and_refuse_too_ma
     assert ((greedy["steps"] == config.env.max_steps) | greedy["collided"]).all()
     with pytest.raises(ValueError, match="validation starts, fewer than"):
         ex03.greedy_episodes(agent, config, 10_000)
+
+
+def test_record_greedy_episode_logs_one_episode_and_refuses_a_bad_start(tmp_path):
+    from explore_kit.show.recording import Recorder, read_recording
+
+    config = ex03.lab_config(1)
+    agent = ex03.PluggedAgent(config.agent, seed=0)
+    path = tmp_path / "greedy.rrd"
+    with Recorder(path) as recorder:
+        row = ex03.record_greedy_episode(agent, recorder, config, start=2)
+    assert row == {**row, "steps": ex03.greedy_episodes(agent, config, 3)["steps"][2]}
+    assert path.stat().st_size > 0 and read_recording(path) is not None
+    with pytest.raises(ValueError, match="start must be a validation start number"):
+        ex03.record_greedy_episode(agent, Recorder(), config, start=-1)

@@ -476,6 +476,30 @@ def greedy_episodes(agent, config=None, n_starts: int = 10) -> dict:
     return {key: np.array([row[key] for row in rows]) for key in ("explored_m2", "steps", "collided")}
 
 
+def record_greedy_episode(agent, recorder, config=None, start: int = 0) -> dict:
+    """One greedy episode of the agent (no exploration, no learning) from Map-1's validation start
+    number `start`, every step logged to `recorder` (a Recorder: the map, then pose, scan and
+    explored cells); returns its row (steps, collided, explored_m2 [m²], ...)."""
+    from explore_kit.learn.policies import QPolicy
+    from explore_kit.world.env import ExploreEnv
+    from explore_kit.world.episodes import run_test_episode
+    from explore_kit.world.starts import load_start_set
+
+    config = config if config is not None else lab_config()
+    starts = load_start_set("map1", "validation", config.env)
+    if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or not 0 <= start < len(starts):
+        raise ValueError(f"start must be a validation start number in 0..{len(starts) - 1}, got {start!r}.")
+    env = ExploreEnv("map1", config.env, sim=config.env.sim)
+    try:
+        recorder.log_map(env.map)
+        row = run_test_episode(env, QPolicy(agent.online), starts[start], recorder=recorder).row
+    finally:
+        env.close()
+    recorder.log_episode({"episode": 0, "steps": row["steps"], "coverage_m2": row["explored_m2"]})
+    recorder.flush()
+    return row
+
+
 def first_vs_last(rows: list[dict], key: str, n: int = 20) -> dict:
     """The mean of `key` over the last n episodes minus the first n, with a 95 % bootstrap
     interval (unpaired), and what it decides: {"first", "last", "difference", "low", "high",

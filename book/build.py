@@ -234,10 +234,12 @@ def main(argv=None) -> int:
     n_pages = stage_pages(src)
     say(f"staged {n_pages} pages in {src}")
     t_sphinx = time.perf_counter()
-    cmd = [sys.executable, "-m", "sphinx", "-b", "html", "-q", "-j", str(args.jobs), str(src), str(html)]
+    # -W: a warning (a link or anchor Sphinx cannot resolve, a bad page) fails the build.
+    cmd = [sys.executable, "-m", "sphinx", "-b", "html", "-q", "-W", "--keep-going", "-j", str(args.jobs),
+           str(src), str(html)]
     say("$ " + " ".join(cmd))
     if subprocess.run(cmd).returncode != 0:
-        raise SystemExit("sphinx-build failed (its messages are above).")
+        raise SystemExit("sphinx-build failed or warned (its messages are above).")
     n_html = len([p for p in html.rglob("*.html") if not p.relative_to(html).parts[0].startswith("_")])
     say(f"sphinx: {time.perf_counter() - t_sphinx:.0f} s")
     say(f"the book: {html / 'index.html'} ({n_html} pages, {size_mb(html):.0f} MB) "

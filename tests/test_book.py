@@ -6,8 +6,9 @@ stylesheet and script names a file of the site, every link's #anchor is an id of
 every image has drawn (naturalWidth > 0). The viewer page must draw the reference recording.
 A planted site with a broken link, image, anchor and an external script shows the check fails.
 
-Run by `make book-test` only (EXPLORE_KIT_BOOK_TEST=1; `make test` skips this file): it needs
-the built book, Debian's chromium and Playwright (no browser download), and fails without them.
+The browser tests run by `make book-test` only (EXPLORE_KIT_BOOK_TEST=1; `make test` skips
+them): they need the built book, Debian's chromium and Playwright (no browser download), and
+fail without them. How book/build.py rewrites the docs' links is checked in `make test` too.
 """
 
 from __future__ import annotations
@@ -28,8 +29,18 @@ SITE = ROOT / "book" / "_build" / "html"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run"]
 
-pytestmark = pytest.mark.skipif(os.environ.get("EXPLORE_KIT_BOOK_TEST") != "1",
-                                reason="the book's browser test: run by `make book-test`")
+browser = pytest.mark.skipif(os.environ.get("EXPLORE_KIT_BOOK_TEST") != "1",
+                             reason="the book's browser test: run by `make book-test`")
+
+
+def load_build():
+    """book/build.py as a module (book/ is not a package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("book_build", ROOT / "book" / "build.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 # Everything a page points at, from the live DOM.
 TARGETS_JS = """() => ({
@@ -152,12 +163,14 @@ def planted_site(tmp: Path, broken: bool) -> Path:
     return tmp
 
 
+@browser
 def test_the_check_passes_a_sound_site(tmp_path):
     problems, external = check_site(planted_site(tmp_path, broken=False))
     assert problems == []
     assert external == ["https://example.org/"]
 
 
+@browser
 def test_the_check_finds_a_broken_link_image_anchor_and_a_network_request(tmp_path):
     problems, _ = check_site(planted_site(tmp_path, broken=True), pages=["index.html"])
     text = "\n".join(problems)
@@ -169,12 +182,41 @@ def test_the_check_finds_a_broken_link_image_anchor_and_a_network_request(tmp_pa
 
 # -- the book -----------------------------------------------------------------------------------
 
+def test_links_are_pointed_at_the_staged_site():
+    build = load_build()
+    pages, files = [], set()
+    text = ("[table](../results/compare.md), [code](../explore_kit/), [runs](../results/trained_in_pybullet/), "
+            "![pic](robot_exploring.png), [web](https://example.org/), [here](#the-book), [`results/`](../results/), "
+            "`[not a link](../explore_kit/)`\n```\n[fenced](../explore_kit/)\n```\n")
+    out = build.rewrite_links(text, ROOT / "docs" / "notebooks.md", pages, files)
+    assert "[table](../results/compare.md)" in out
+    assert "[code]" not in out and ", code, " in out          # a folder without a README.md: plain text
+    assert "[runs](../results/trained_in_pybullet/README.md)" in out
+    assert ", `results/`, " in out                            # a label in backticks is not code
+    assert "![pic](robot_exploring.png)" in out and "[web](https://example.org/)" in out and "[here](#the-book)" in out
+    assert "`[not a link](../explore_kit/)`" in out and "[fenced](../explore_kit/)" in out   # code is left alone
+    assert pages == [ROOT / "results" / "compare.md", ROOT / "results" / "trained_in_pybullet" / "README.md"]
+    assert files == {ROOT / "docs" / "robot_exploring.png"}
+    # book/index.md is the site's root page: its links are made relative to the root.
+    assert build.rewrite_links("![p](../docs/robot_exploring.png)", ROOT / "book" / "index.md", [], set()) \
+        == "![p](docs/robot_exploring.png)"
+
+
+@browser
+def test_the_toc_lists_every_notebook_and_doc_page():
+    toc = load_build().toc_entries(ROOT / "book" / "index.md")
+    wanted = {f"notebooks/{nb.stem}" for nb in (ROOT / "notebooks").glob("*.ipynb")}
+    wanted |= {f"docs/{md.stem}" for md in (ROOT / "docs").glob("*.md")}
+    assert wanted - toc == set(), f"not in book/index.md's table of contents: {sorted(wanted - toc)}"
+
+
 @pytest.fixture(scope="module")
 def site() -> Path:
     assert (SITE / "index.html").is_file(), f"The book is not built: run `make book` first (no {SITE / 'index.html'})."
     return SITE
 
 
+@browser
 def test_every_notebook_and_doc_page_is_in_the_book(site):
     pages = set(site_pages(site))
     wanted = {f"notebooks/{nb.stem}.html" for nb in (ROOT / "notebooks").glob("*.ipynb")}
@@ -184,12 +226,14 @@ def test_every_notebook_and_doc_page_is_in_the_book(site):
     assert "quick mode: False" in (site / "notebooks" / "00_quickstart.html").read_text(encoding="utf-8")
 
 
+@browser
 def test_every_page_loads_offline_with_no_broken_link_or_image(site):
     problems, external = check_site(site)
     assert problems == [], f"{len(problems)} problems:\n" + "\n".join(problems[:50])
     print(f"{len(site_pages(site))} pages; {len(external)} links to the web (not followed)")
 
 
+@browser
 def test_the_viewer_page_draws_the_reference_recording(site):
     from playwright.sync_api import sync_playwright
     from PIL import Image

@@ -42,7 +42,7 @@ RESULTS_FILES = (
     "manifest.json", "summary.json", "compare.json",   # has_reference(); 00, 05, 06
     "*_seed*/log.csv", "*_seed*/validation.csv", "*_seed*/tests/*",   # 05, 06 (full: all seeds), 07
     "curiosity_seed0/config.json", "curiosity_seed0/last.pt",   # 06
-    "curiosity_seed0/best.pt", "extrinsic_seed0/best.pt", "*_seed[0-2]/best_paper.pt",   # 00, 05, 06
+    "curiosity_seed0/best.pt", "extrinsic_seed0/best.pt", "*_seed*/best_paper.pt",   # 00, 05 (full: all), 06
     "baselines/*", "test_map2.rrd",   # 06 (and 00 in full mode)
     "sim_to_sim.md", "worlds_agree.md", "worlds_agree.json", "twin_floor.json",   # 01
     "study/study.json", "study/study_iqm.png",   # 07

@@ -11,6 +11,7 @@ in a cell and bound nowhere before it in the set-up or the section is an error.
 from __future__ import annotations
 
 import ast
+import re
 import builtins
 import json
 from pathlib import Path
@@ -110,3 +111,22 @@ def test_the_check_accepts_names_of_the_set_up_and_of_the_section_itself():
                          ("code", "def area(r):\n    return pi * r * r"), ("code", "print(area(2))"),
                          ("markdown", "### a sub-heading stays in the section"), ("code", "area(1)"))
     assert names_from_elsewhere(notebook) == []
+
+
+def section_titles(notebook: dict) -> list[str]:
+    return [title for title, _ in sections(notebook)[1:]]
+
+
+QUESTION = re.compile(r"^\s*\d+\.\s+\S", re.M)
+FOLDED_ANSWER = re.compile(r"<details>\s*<summary>\s*Answer\s*</summary>.*?</details>", re.S | re.I)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_each_notebook_ends_with_a_summary_a_quiz_and_the_count(path):
+    notebook = json.loads(path.read_text())
+    assert section_titles(notebook)[-3:] == ["Summary", "Quiz", "How many exercises passed?"], (
+        f"{path.name}: the last sections must be Summary, Quiz and the exercise count")
+    quiz = next(cell_text(c) for c in notebook["cells"]
+                if c["cell_type"] == "markdown" and cell_text(c).lstrip().startswith("## Quiz"))
+    assert len(QUESTION.findall(FOLDED_ANSWER.sub("", quiz))) == 3, f"{path.name}: the quiz must ask 3 numbered questions"
+    assert len(FOLDED_ANSWER.findall(quiz)) == 3, f"{path.name}: each quiz question needs its folded answer"

@@ -7,9 +7,9 @@
    and it finds each of them when one is planted in a copy.
 3. Bad input is refused in one sentence and nothing is written: a non-empty --out, a file, a
    folder inside results/, no kit repository, a LAB.md without its student part.
-4. The handout runs outside the checkout from a wheel of the kit installed into a fresh venv
-   (its dependencies lent from this venv by a .pth line): notebook 06 in quick mode reads the
-   handout's results/, not the tiny fallback. About a minute.
+4. The handout runs outside the checkout from a wheel of the kit (built from a copy of its
+   sources) installed into a fresh venv (its dependencies lent from this venv by a .pth line):
+   notebook 06 in quick mode reads the handout's results/, not the tiny fallback. About 16 s.
 """
 
 import json
@@ -297,10 +297,19 @@ def run(args: list, cwd: Path, **env) -> str:
     return done.stdout
 
 
+def package_source(into: Path) -> Path:
+    """A copy of what the kit's wheel is built from, so that the build leaves nothing in the checkout."""
+    for name in ("explore_kit", "maps"):
+        shutil.copytree(ROOT / name, into / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, into / name)
+    return into
+
+
 def test_the_handout_runs_from_an_installed_wheel_outside_the_checkout(tmp_path):
     wheels = tmp_path / "wheels"
     run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--progress-bar", "off",
-         "-w", wheels, ROOT], cwd=tmp_path)
+         "-w", wheels, package_source(tmp_path / "src")], cwd=tmp_path)
     wheel = next(wheels.glob("explore_kit-*.whl"))
     venv.EnvBuilder(with_pip=False).create(tmp_path / "venv")
     python = tmp_path / "venv" / "bin" / "python"

@@ -512,7 +512,9 @@ def test_01_described_random_policy_reads_the_description_and_refuses_a_map_with
 
 
 def test_01_hand_widget_is_one_per_map():
-    assert ex01.hand_widget("map1") is ex01.hand_widget("map1")
+    from explore_kit.show import widgets
+
+    assert widgets.shared_drive_by_hand("map1") is widgets.shared_drive_by_hand("map1")
 
 
 def test_01_worlds_disagreeing_names_the_rows_where_a_measure_parts():
@@ -579,6 +581,7 @@ from explore_kit.course import ex00_quickstart as ex00  # noqa: E402
 from explore_kit.course import ex04_curiosity as ex04  # noqa: E402
 from explore_kit.course import ex06_generalization as ex06  # noqa: E402
 from explore_kit.evaluate import compare as compare_module  # noqa: E402
+from explore_kit.experiments import notebook_runs  # noqa: E402
 from explore_kit.evaluate.intervals import MIN_PAIRED_SAMPLES  # noqa: E402
 
 
@@ -637,7 +640,7 @@ def test_00_runs_enough_starts_for_a_verdict_and_names_no_winner_from_three():
     with pytest.raises(ValueError, match="folder's path"):
         ex00.policy(True, "")
     with pytest.raises(ValueError, match="int >= 1"):
-        ex00.recorded_test("x.pt", "x.rrd", 0, None)
+        notebook_runs.recorded_map2_test("x.pt", "x.rrd", 0, None)
 
 
 def test_00_reference_verdicts_are_compare_verdicts_of_the_report():
@@ -700,6 +703,6 @@ def test_06_helpers_read_a_report_and_refuse_what_is_not_there():
     with pytest.raises(ValueError, match="no comparison of 'curiosity' against 'wall'"):
         ex06.comparison(report, "map2", "curiosity", "wall")
     with pytest.raises(ValueError, match="train_episodes must be"):
-        ex06.runs(True, False, 0)
+        notebook_runs.test_runs(True, False, 0)
     with pytest.raises(ValueError, match="at least two weights files"):
         ex06.ex1_verdict({"best.pt": np.ones(10)})

@@ -188,11 +188,13 @@ def test_the_handout_holds_the_notebooks_readme_glossary_and_marked_results(hand
 
 def test_every_results_file_a_notebook_names_is_in_the_handout(handout):
     """A cheap guard for RESULTS_FILES (measured by tracing the notebooks): each file name in the
-    notebooks' code or their course modules that results/ holds is in the handout's results/."""
+    notebooks' code, their course modules or the runs they share (experiments/notebook_runs.py)
+    that results/ holds is in the handout's results/."""
     literal = re.compile(r"""["']([\w./-]+\.(?:json|md|csv|rrd|png|pt|npz))["']""")
     texts = [source(c) for p in sorted((ROOT / "notebooks").glob("*.ipynb"))
              for c in json.loads(p.read_text())["cells"] if c["cell_type"] == "code"]
     texts += [p.read_text() for p in sorted((ROOT / "explore_kit" / "course").glob("ex*.py"))]
+    texts.append((ROOT / "explore_kit" / "experiments" / "notebook_runs.py").read_text())
     named = {Path(name).name for text in texts for name in literal.findall(text)}
     in_results = {p.name for p in (ROOT / "results").rglob("*") if p.is_file()}
     in_handout = {p.name for p in (handout / "results").rglob("*") if p.is_file()}

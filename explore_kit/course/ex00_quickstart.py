@@ -104,29 +104,6 @@ def policy(quick: bool, runs_dir) -> tuple[Path, str, list | None, object | None
     return _policy(bool(quick), str(_check_folder(runs_dir)))
 
 
-_RECORDED: dict = {}
-
-
-def recorded_test(policy_file, rrd_path, episodes: int, cfg, source: str = "") -> list[dict]:
-    """Greedy test episodes on Map-2 from its first `episodes` fixed starts (`train.evaluate`,
-    TrainConfig `cfg`), every step written to the Rerun recording `rrd_path`: one row per
-    episode (steps of 0.1 s, explored m², collided). Memoised by arguments; run again when the
-    recording file is gone."""
-    if not is_int(episodes) or episodes < 1:
-        raise ValueError(f"episodes must be an int >= 1, not {episodes!r}.")
-    from explore_kit.learn import train
-    from explore_kit.show import recording
-
-    rrd_path = Path(rrd_path)
-    key = (str(policy_file), str(rrd_path), int(episodes), cfg)
-    if key not in _RECORDED or not rrd_path.is_file():
-        rrd_path.parent.mkdir(parents=True, exist_ok=True)
-        with recording.Recorder(rrd_path, properties={"map": "map2", "policy": source, "seed": 0}) as rec:
-            _RECORDED[key] = train.evaluate(policy_file, map="map2", episodes=episodes, seed=0,
-                                            recorder=rec, config=cfg)
-    return _RECORDED[key]
-
-
 @functools.lru_cache(maxsize=4)
 def _map2_results(policy_file: str, cfg, from_files: bool):
     import explore_kit

@@ -3,7 +3,6 @@ measure with; every one is also named in `explore_kit.course.exercises`."""
 
 from __future__ import annotations
 
-import functools
 import math
 import re
 from typing import Callable
@@ -171,15 +170,6 @@ def described_random_policy(occupancy_map) -> dict:
                          f"states no random-policy numbers.")
     keys = ("mean_steps", "median_steps", "max_steps", "explored_m2")
     return dict(zip(keys, map(float, found.groups())))
-
-
-@functools.lru_cache(maxsize=4)
-def hand_widget(map_name: str = "map1"):
-    """The drive-by-hand widget of `map_name` (`widgets.drive_by_hand`), one per map per kernel:
-    section 6 shows it, the exercises read the same one's env."""
-    from explore_kit.show import widgets
-
-    return widgets.drive_by_hand(map_name)
 
 
 MEASURES = ("explored_m2", "steps", "collided")

@@ -125,43 +125,6 @@ def run_plan(quick: bool, retrain: bool = False, train_episodes: int = 150) -> R
     return RunPlan("short training", Path("runs") / f"notebooks_{train_episodes}ep_{digest}", (0, 1), cfg)
 
 
-def side_by_side_recorder(path):
-    """The Map-2 test recording of both best policies, as `explore-kit reproduce` writes it (06 reads it)."""
-    from explore_kit.show.recording import Recorder
-
-    return Recorder(path, properties={"map": "map2", "reward": "both"}, blueprint="side_by_side")
-
-
-@functools.lru_cache(maxsize=4)
-def runs(plan: RunPlan) -> tuple[dict, dict]:
-    """(train_runs, validation): {reward: [log rows of each seed]} and {reward: [validation rows
-    of each seed]} of the plan's runs, training them first where the plan says so (quick: a
-    few seconds per run; short training: minutes, resumed where it stopped). Memoised: the
-    sections after the first call read them for free."""
-    from explore_kit import config
-    from explore_kit.experiments import reproduce
-    from explore_kit.learn import train
-    from explore_kit.store import layout
-
-    if plan.mode == "quick":
-        for seed in plan.seeds:
-            for reward in train.REWARDS:
-                train.train(plan.cfg, map="map1", reward=reward, seed=seed, progress=False,
-                            out_dir=layout.run_dir(plan.out, reward, seed))
-    elif plan.mode == "short training":
-        reproduce.reproduce(plan.out, seeds=plan.seeds, config=plan.cfg, resume=True,
-                            recorder_factory=side_by_side_recorder)
-    folder = layout.run_dir(plan.out, "curiosity", plan.seeds[0])
-    made_with = config.from_dict(json.loads((folder / "config.json").read_text())["config"])
-    if made_with != plan.cfg:
-        raise ValueError(f"{plan.out} was made with another config than the plan's.")
-    train_runs = {r: [train.read_log(layout.run_dir(plan.out, r, s) / train.LOG_FILE) for s in plan.seeds]
-                  for r in train.REWARDS}
-    validation = {r: [train.read_log(layout.run_dir(plan.out, r, s) / train.VALIDATION_FILE) for s in plan.seeds]
-                  for r in train.REWARDS}
-    return train_runs, validation
-
-
 @functools.lru_cache(maxsize=4)
 def random_baseline(cfg, episodes: int, seed: int = 0) -> tuple:
     """`train.random_policy_baseline` on Map-1 with the runs' config: one row per episode

@@ -6,6 +6,7 @@ the 200 ranges the network sees on the right.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import ipywidgets as W
@@ -142,3 +143,10 @@ def replay(env_map, frames: list[Frame]):
     slider.observe(show, names="value")
     show()
     return W.VBox([slider, output])
+
+
+@functools.lru_cache(maxsize=4)
+def shared_drive_by_hand(map_name: str = "map1"):
+    """`drive_by_hand(map_name)`, made once per map per kernel: notebook 01's section 6 shows it,
+    and its exercises read the same widget's env, whichever section ran first."""
+    return drive_by_hand(map_name)

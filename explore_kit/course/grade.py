@@ -110,6 +110,10 @@ def run_notebook(notebook, quick: bool = True, timeout: int = 600) -> tuple[dict
     notebook = copy.deepcopy(notebook)   # outputs go to the copy
     notebook.cells.append(nbformat.v4.new_code_cell(_REPORT_CELL))
     env = dict(os.environ, **({QUICK_ENV_VAR: "1"} if quick else {QUICK_ENV_VAR: "0"}))
+    from explore_kit.store import reference
+
+    if reference.has_reference():   # the kernel works in a temporary folder: lend it the grader's results
+        env.setdefault(reference.RESULTS_ENV_VAR, str(reference.RESULTS_DIR))
     with tempfile.TemporaryDirectory(prefix="explore_kit_grade_") as workdir:
         client = NotebookClient(notebook, timeout=timeout, allow_errors=True, interrupt_on_timeout=True,
                                 kernel_manager_class=_this_python_kernel_manager(),

@@ -152,9 +152,9 @@ def test_the_search_finds_an_answer_planted_in_a_copy(handout, tmp_path, name, t
     lab = ho.student_part((ROOT / "LAB.md").read_text())
     text = text.replace("ANSWER_LINE", an_answer_line())
     text = text.replace("LAB_LINE", next(line for line in (ROOT / "LAB.md").read_text().split("\n")
-                                         if "grade it overnight" in line))
+                                         if "A class of 40 handouts" in line))
     text = text.replace("TEST_LINE", 'return {line: where for line, where in forbidden.items() if line not in allowed}')
-    assert "grade it overnight" not in lab
+    assert "A class of 40 handouts" not in lab
     found = answers_in(plant(handout, tmp_path, name, text))
     assert len(found) >= 1 and all(f.startswith(name) for f in found), found
     assert any(what in f for f in found), found

@@ -443,8 +443,9 @@ def train_your_agent(td_target=None, buffer_class=None, epsilon_greedy=None, con
             row = run_episode(env, lambda obs: agent.act(obs, epsilon, rng), learner=learner,
                               recorder=steps_of, episode=episode, seed=seed if episode == 0 else None)
             row["epsilon"] = epsilon
-            if (episode + 1) % config.agent.target_sync_episodes == 0:
-                agent.sync_target()             # w' <- w every 7 episodes (Table I)
+            episodes_done = episode + 1
+            if episodes_done % config.agent.target_sync_episodes == 0:
+                agent.sync_target()             # w' <- w every 7 episodes (Table I), as learn.run does
             if recorder is not None:
                 recorder.log_episode(row)
             rows.append(row)

@@ -18,16 +18,7 @@ def ref_td_target(q_online_next, q_target_next, reward, done, gamma):
     return reward + gamma * (1 - done) * q_target_next[rows, q_online_next.argmax(axis=1)]
 
 
-class RefBuffer(ex03.BufferArrays):
-    def add(self, obs, action, reward, next_obs, terminated):
-        i = self.next_index
-        self.obs[i], self.action[i], self.reward[i] = obs, action, reward
-        self.next_obs[i], self.done[i] = next_obs, float(terminated)
-        self.next_index = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
-
-    def sample(self, batch_size):
-        return self.batch(self.rng.integers(0, self.size, size=batch_size))
+from test_exercises import RefBuffer03 as RefBuffer  # noqa: E402  (the reference replay memory, one copy)
 
 
 def ref_epsilon_greedy(q_values, epsilon, rng):

@@ -17,7 +17,8 @@ import subprocess
 import time
 from pathlib import Path
 
-from explore_kit.world.reachable import budget_bound, coverage_bound, robot_radii_m
+from explore_kit.world.reachable import coverage_bound, robot_radii_m
+from explore_kit.world.step_budget import budget_bound
 
 ROOT = Path(__file__).resolve().parent.parent
 POLICIES = ("reflex", "frontier", "explorer")
@@ -51,7 +52,7 @@ def main() -> None:
              f"`python scripts/budget_bounds.py` at `{commit}`; explored m² (mean over the 50 fixed starts) from "
              "`results/explorer/compare.json`. A 400-step episode drives at most 19.5 m: its bound is the area "
              "visible from the space the robot's centre reaches along a path that long (mean over the starts; "
-             "`reachable.budget_bound`), strict (squeezing through any gap wider than the body) and with room to "
+             "`step_budget.budget_bound`), strict (squeezing through any gap wider than the body) and with room to "
              "turn (never through a gap under 0.59 m); in brackets each policy's share of the latter.", "",
              "| map | free m² | visible from reachable | 400-step bound | visible with room to turn | 400-step bound with room to turn | "
              + " | ".join(POLICIES) + " |", "|---|---|---|---|---|---|" + "---|" * len(POLICIES)]

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from explore_kit.course import ex03_double_dqn as ex03
+from explore_kit.course import ex03_training as lab03
 from explore_kit.learn import train
 
 
@@ -40,17 +41,17 @@ def same_rows(a, b):
 
 
 def test_the_library_pieces_give_train_trains_rows():
-    config = ex03.lab_config(4)
-    assert same_rows(ex03.train_your_agent(config=config, seed=1)[0], train.train(config, seed=1, progress=False))
+    config = lab03.lab_config(4)
+    assert same_rows(lab03.train_your_agent(config=config, seed=1)[0], train.train(config, seed=1, progress=False))
 
 
 def test_the_reference_pieces_give_the_librarys_training_bit_for_bit():
-    config = ex03.lab_config(6)
-    mine, agent = ex03.train_your_agent(ref_td_target, RefBuffer, ref_epsilon_greedy, config=config)
-    library, library_agent = ex03.train_your_agent(config=config)
+    config = lab03.lab_config(6)
+    mine, agent = lab03.train_your_agent(ref_td_target, RefBuffer, ref_epsilon_greedy, config=config)
+    library, library_agent = lab03.train_your_agent(config=config)
     assert same_rows(mine, library)
     assert sum(not math.isnan(r["loss_q"]) for r in mine) >= 4     # it learned, not only drove
-    mine_greedy, library_greedy = ex03.greedy_episodes(agent, config, 3), ex03.greedy_episodes(library_agent, config, 3)
+    mine_greedy, library_greedy = lab03.greedy_episodes(agent, config, 3), lab03.greedy_episodes(library_agent, config, 3)
     assert all(np.array_equal(mine_greedy[k], library_greedy[k]) for k in mine_greedy)
 
 
@@ -58,40 +59,40 @@ def test_a_wrong_piece_changes_the_training():
     """The plug is live: the DQN target in place of Eq. 7 trains other weights."""
     def dqn(q_online_next, q_target_next, reward, done, gamma):
         return reward + gamma * (1 - done) * q_target_next.max(axis=1)
-    config = ex03.lab_config(6)
-    assert not same_rows(ex03.train_your_agent(dqn, config=config)[0], ex03.train_your_agent(config=config)[0])
+    config = lab03.lab_config(6)
+    assert not same_rows(lab03.train_your_agent(dqn, config=config)[0], lab03.train_your_agent(config=config)[0])
 
 
 def test_pieces_that_fail_their_check_are_replaced_by_the_librarys(capsys):
     def stub(*args):
         raise NotImplementedError
 
-    use = ex03.pieces_to_use(stub, None, ref_epsilon_greedy)
+    use = lab03.pieces_to_use(stub, None, ref_epsilon_greedy)
     out = capsys.readouterr().out
     assert use["td_target"] is None and use["epsilon_greedy"] is ref_epsilon_greedy
     assert use["buffer_class"] is train.ReplayBuffer
     assert "td_target: the library's" in out and "epsilon_greedy: yours" in out
-    assert ex03.pieces_to_use(ref_td_target, RefBuffer, None)["buffer_class"] is RefBuffer
+    assert lab03.pieces_to_use(ref_td_target, RefBuffer, None)["buffer_class"] is RefBuffer
 
 
 def test_the_lab_config_is_the_papers_on_the_twin_with_a_scaled_decay():
-    config = ex03.lab_config()
+    config = lab03.lab_config()
     assert (config.episodes, config.env.sim, config.env.max_steps) == (200, "twin", 400)
     assert config.agent.epsilon_decay_episodes == 60 and config.agent.batch_size == 64
     with pytest.raises(ValueError, match="episodes must be an int"):
-        ex03.lab_config(0)
+        lab03.lab_config(0)
 
 
 def test_first_vs_last_decides_only_from_ten_episodes_a_side():
     rows = [{"steps": float(s)} for s in [10] * 20 + [100] * 20]
-    big = ex03.first_vs_last(rows, "steps", n=20)
+    big = lab03.first_vs_last(rows, "steps", n=20)
     assert (big["first"], big["last"], big["verdict"]) == (10.0, 100.0, "higher at the end")
-    few = ex03.first_vs_last(rows[15:25], "steps", n=20)     # 5 a side
+    few = lab03.first_vs_last(rows[15:25], "steps", n=20)     # 5 a side
     assert few["n"] == 5 and few["verdict"].startswith("too few to decide")
-    noisy = ex03.first_vs_last([{"steps": float(s)} for s in np.random.default_rng(0).normal(size=40)], "steps")
+    noisy = lab03.first_vs_last([{"steps": float(s)} for s in np.random.default_rng(0).normal(size=40)], "steps")
     assert noisy["verdict"] == "not decided" and noisy["low"] < 0 < noisy["high"]
     with pytest.raises(ValueError, match="no column"):
-        ex03.first_vs_last(rows, "area")
+        lab03.first_vs_last(rows, "area")
 
 
 def test_the_epsilon_check_is_anchored_to_the_librarys_act():
@@ -106,24 +107,24 @@ def test_the_buffer_storage_refuses_a_bad_capacity():
 
 
 def test_greedy_episodes_give_one_episode_per_validation_start_and_refuse_too_many():
-    config = ex03.lab_config(1)
-    agent = ex03.PluggedAgent(config.agent, seed=0)
-    greedy = ex03.greedy_episodes(agent, config, 4)
+    config = lab03.lab_config(1)
+    agent = lab03.PluggedAgent(config.agent, seed=0)
+    greedy = lab03.greedy_episodes(agent, config, 4)
     assert all(v.shape == (4,) for v in greedy.values()) and (greedy["explored_m2"] > 0).all()
     assert ((greedy["steps"] == config.env.max_steps) | greedy["collided"]).all()
     with pytest.raises(ValueError, match="validation starts, fewer than"):
-        ex03.greedy_episodes(agent, config, 10_000)
+        lab03.greedy_episodes(agent, config, 10_000)
 
 
 def test_record_greedy_episode_logs_one_episode_and_refuses_a_bad_start(tmp_path):
     from explore_kit.show.recording import Recorder, read_recording
 
-    config = ex03.lab_config(1)
-    agent = ex03.PluggedAgent(config.agent, seed=0)
+    config = lab03.lab_config(1)
+    agent = lab03.PluggedAgent(config.agent, seed=0)
     path = tmp_path / "greedy.rrd"
     with Recorder(path) as recorder:
-        row = ex03.record_greedy_episode(agent, recorder, config, start=2)
-    assert row == {**row, "steps": ex03.greedy_episodes(agent, config, 3)["steps"][2]}
+        row = lab03.record_greedy_episode(agent, recorder, config, start=2)
+    assert row == {**row, "steps": lab03.greedy_episodes(agent, config, 3)["steps"][2]}
     assert path.stat().st_size > 0 and read_recording(path) is not None
     with pytest.raises(ValueError, match="start must be a validation start number"):
-        ex03.record_greedy_episode(agent, Recorder(), config, start=-1)
+        lab03.record_greedy_episode(agent, Recorder(), config, start=-1)

@@ -264,19 +264,10 @@ def test_a_lab_md_without_its_student_part_writes_nothing(tmp_path, capsys):
 
 RUN_NOTEBOOK = """
 import sys, nbformat
-from jupyter_client.kernelspec import KernelSpec, KernelSpecManager
-from jupyter_client.manager import KernelManager
 from nbclient import NotebookClient
+from explore_kit.course.grade import _this_python_kernel_manager   # a kernel of this venv's Python
 
-class Specs(KernelSpecManager):
-    def get_kernel_spec(self, name):
-        return KernelSpec(argv=[sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-                          language="python", display_name="this venv")
-
-class Kernel(KernelManager):
-    def __init__(self, **kwargs):
-        kwargs.setdefault("kernel_spec_manager", Specs())
-        super().__init__(**kwargs)
+Kernel = _this_python_kernel_manager()
 
 notebook = nbformat.read(sys.argv[1], as_version=4)
 notebook.cells.append(nbformat.v4.new_code_cell(

@@ -34,8 +34,8 @@ pass. Walls outside the grid: the simulator frames every map with a wall, and so
 What the bound ignores: the episode's 400-step limit (a 400-step episode drives at most
 about 20 m) and the kinematics (the robot turns only by pivoting about a wheel). It is the
 area a perfect policy with unlimited time could see, not what a 400-step episode can.
-`budget_bound` adds the step limit: the area visible from the part of the reachable space
-within the path length an episode can drive (`drive_budget_m`), per start.
+`explore_kit.world.step_budget` adds the step limit: the area visible from the part of the
+reachable space within the path length an episode can drive, per start.
 """
 
 from __future__ import annotations
@@ -462,68 +462,3 @@ def _bound_cached(map_name: str, config: EnvConfig) -> dict:
             "tight_spots": tight_spots(occ_map, radii["circumscribed_m"], body_width_m),
         },
     }
-
-
-# --- the bound within an episode's steps --------------------------------------------------------
-
-
-def drive_budget_m(config: EnvConfig | None = None) -> float:
-    """The longest path [m] the robot's centre can drive in one episode: max_steps steps of
-    control_period_s at full speed on both wheels (wheel_speed_rad_s x the wheel radius); 19.5 m
-    for the paper's 400 steps. A pivot turn moves the centre less, so no episode drives further."""
-    config = config if config is not None else EnvConfig()
-    wheel_radius_m = read_robot_spec(robot_urdf_path(config.robot_urdf)).wheel_radius_m
-    return config.max_steps * config.control_period_s * config.wheel_speed_rad_s * wheel_radius_m
-
-
-def within_path_length(lattice: np.ndarray, start: tuple[int, int], length_cells: float) -> np.ndarray:
-    """bool, `lattice`'s shape: the True cells of `lattice` whose shortest 8-neighbour path
-    from `start` (diagonal steps √2 long) through True cells is at most `length_cells` long."""
-    best = np.full(lattice.shape, np.inf)
-    if not lattice[start]:
-        return np.zeros(lattice.shape, dtype=bool)
-    best[start] = 0.0
-    heap = [(0.0, *start)]
-    rows, cols = lattice.shape
-    while heap:
-        d, r, c = heapq.heappop(heap)
-        if d > best[r, c]:
-            continue
-        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)):
-            rr, cc = r + dr, c + dc
-            step = math.sqrt(2.0) if dr and dc else 1.0
-            if 0 <= rr < rows and 0 <= cc < cols and lattice[rr, cc] and d + step <= length_cells \
-                    and d + step < best[rr, cc]:
-                best[rr, cc] = d + step
-                heapq.heappush(heap, (d + step, rr, cc))
-    return np.isfinite(best)
-
-
-def budget_bound(map_name, config: EnvConfig | None = None, robot_radius_m: float | None = None) -> dict:
-    """The coverage ceiling of an episode of config.max_steps steps, per test start of the map.
-
-    For each start: the area [m²] visible (`visible_cells`) from the lattice cells the robot's
-    centre can reach with `robot_radius_m` of clearance (default the circumscribed radius, room
-    to turn, as visible_turning_m2 of `coverage_bound`) along a path no longer than
-    `drive_budget_m`. Returns {"map", "drive_budget_m", "robot_radius_m", "budget_m2_mean",
-    "budget_m2_min", "budget_m2_max", "per_start_m2"}. A map whose every reachable cell lies
-    within the budget gets its visible_turning_m2 back: there the step limit does not bind.
-    """
-    config = config if config is not None else EnvConfig()
-    occ_map = load_map(map_name)
-    starts = load_start_set(map_name, "test", config)
-    radius = robot_radius_m if robot_radius_m is not None else robot_radii_m(config)["circumscribed_m"]
-    lattice = reachable_cells(occ_map, starts, radius, fine=True)
-    f = lattice.shape[0] // occ_map.shape[0]
-    length_cells = drive_budget_m(config) / (occ_map.resolution_m / f)
-    cells = lattice_index(occ_map, np.asarray(starts)[:, :2], f)
-    areas = []
-    for r, c in zip(*cells):
-        near = within_path_length(lattice, (int(r), int(c)), length_cells)
-        seen_cells = int(visible_cells(occ_map, near, config.max_range_m).sum()) if near.any() else 0
-        areas.append(seen_cells * occ_map.resolution_m**2)
-    areas = np.array(areas)
-    return {"map": str(map_name), "drive_budget_m": round(drive_budget_m(config), 4),
-            "robot_radius_m": round(radius, 4), "budget_m2_mean": round(float(areas.mean()), 4),
-            "budget_m2_min": round(float(areas.min()), 4), "budget_m2_max": round(float(areas.max()), 4),
-            "per_start_m2": [round(float(a), 4) for a in areas]}

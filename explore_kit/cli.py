@@ -376,7 +376,10 @@ def build_parser() -> argparse.ArgumentParser:
     stu.add_argument("--preset", choices=("study", "paper"), default="study",
                      help="study (default): 200 episodes, epsilon decayed over 100; "
                           "paper: the paper's 1,000 episodes, decayed over 300")
-    stu.add_argument("--episodes", type=arguments.positive_int, help="default: the preset's")
+    stu.add_argument("--episodes", type=arguments.positive_int,
+                     help="the most episodes per run (default: the preset's; the study and "
+                          "--quick presets train a budget of env steps, which fewer episodes "
+                          "may not reach)")
     stu.add_argument("--arms", type=arguments.names, default=list(STUDY_ARMS),
                      help=f"arms (default: {','.join(STUDY_ARMS)}; extrinsic is required)")
     stu.add_argument("--out", default="runs/study")

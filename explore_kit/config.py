@@ -90,7 +90,13 @@ class AgentConfig:
     epsilon_end: float = 0.05
     """Exploration rate after the decay (not in the paper)."""
     epsilon_decay_episodes: int = 300
-    """Episodes over which epsilon falls linearly from start to end (not in the paper)."""
+    """Episodes over which epsilon falls linearly from start to end (not in the paper); used
+    when epsilon_decay_steps is None, epsilon then fixed for a whole episode."""
+    epsilon_decay_steps: int | None = None
+    """Env steps over which epsilon falls linearly from start to end, counted over the whole
+    run and set anew before every action [env steps] (not in the paper); None: decay over
+    epsilon_decay_episodes episodes instead. A run with a step budget (TrainConfig.total_steps)
+    should use it, so every run explores on the same schedule however long its episodes."""
     backend: str = "fast"
     """How the networks are trained (not in the paper): "torch" (nn.Sequential, autograd,
     torch.optim.Adam: the code to read) or "fast" (explore_kit.learn.fast.flat_nets: flat weights, a
@@ -100,6 +106,9 @@ class AgentConfig:
     """The TD target of every update: "double" (Double DQN, Eq. 7, the paper's) or "dqn"
     (DQN, Eq. 6: the target net both picks and values the next action; for comparison,
     notebook 03). Both backends use it (DDQNAgent.td_target)."""
+
+    def __post_init__(self):
+        check_count(self.epsilon_decay_steps, "AgentConfig.epsilon_decay_steps", minimum=0)
 
 
 @dataclass(frozen=True)
@@ -151,7 +160,14 @@ class TrainConfig:
     """The training protocol (Sec. IV-A) and everything it holds."""
 
     episodes: int = 1000
-    """Training episodes on Map-1 (Table I)."""
+    """Training episodes on Map-1 (Table I); with a step budget (total_steps), the most
+    episodes a run may play."""
+    total_steps: int | None = None
+    """The run's training budget [env steps], the same for every run that sets it: training
+    stops once the run has taken this many env steps, the episode that reaches it cut there
+    (truncated, as at max_steps: not a collision), so a run ends with exactly total_steps
+    env steps unless it plays `episodes` episodes first (not in the paper). None: train
+    config.episodes episodes, however many steps they take (the paper's protocol)."""
     eval_episodes: int = 50
     """Test episodes of each policy on each test map: one from each of the first this many
     poses of the map's fixed start set, maps/NAME.starts.csv (not in the paper)."""
@@ -177,6 +193,9 @@ class TrainConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     agent: AgentConfig = field(default_factory=AgentConfig)
     curiosity: CuriosityConfig = field(default_factory=CuriosityConfig)
+
+    def __post_init__(self):
+        check_count(self.total_steps, "TrainConfig.total_steps", minimum=1)
 
     def to_dict(self) -> dict:
         """All fields as plain Python values (for manifests and recording properties)."""
@@ -227,6 +246,16 @@ def check_choice(value, allowed, what: str):
         names = [repr(choice) for choice in allowed]
         options = names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
         raise ValueError(f"Unknown {what} {value!r}: use {options}.")
+    return value
+
+
+def check_count(value, what: str, minimum: int):
+    """`value` if it is None or a whole number >= `minimum`, else ValueError in one sentence
+    naming the field `what`."""
+    whole = isinstance(value, int) and not isinstance(value, bool)
+    if value is not None and (not whole or value < minimum):
+        raise ValueError(f"{what} must be None or a whole number of env steps of at least "
+                         f"{minimum}, got {value!r}.")
     return value
 
 

@@ -236,3 +236,26 @@ def test_update_flop_count_by_hand_and_the_ceiling_is_the_rate_over_the_update_s
     assert speeds["updates_ceiling_steps_per_s_per_core"] == pytest.approx(ceiling)
     assert ceiling > speeds["population_steps_per_s_per_core"] and speeds["sgemm_gflop_per_s"] > 0
     assert speeds["update_gflop_per_s"] == pytest.approx(speeds["update_flop_per_step"] * ceiling / 1e9)
+
+
+def test_a_population_with_a_step_budget_writes_what_train_alone_writes(tmp_path, monkeypatch):
+    """TrainConfig.total_steps and epsilon over env steps: members whose episodes end at other
+    ticks each stop at exactly the budget, their last episode cut, as train() cuts it; a
+    population cut mid-budget resumes in train() to the same folder."""
+    config = replace(tiny(episodes=100, epsilon_decay_steps=50), total_steps=130,
+                     env=EnvConfig(sim="twin", max_steps=40))
+    runs = [("curiosity", 0, tmp_path / "pop" / "c0"), ("extrinsic", 1, tmp_path / "pop" / "e1")]
+    rows = train_population(config, runs=runs)
+    assert [sum(r["steps"] for r in got) for got in rows] == [130, 130]
+    assert len(rows[0]) != len(rows[1])
+    for (reward, seed, folder), got in zip(runs, rows):
+        alone = train(config, reward=reward, seed=seed, out_dir=tmp_path / "alone" / folder.name,
+                      progress=False)
+        assert exact(got) == exact(alone)
+        assert_same_run_folders(tmp_path / "alone" / folder.name, folder)
+    with monkeypatch.context() as patch:
+        cut_after(patch, 2)
+        with pytest.raises(KeyboardInterrupt):
+            train_population(config, runs=[("curiosity", 0, tmp_path / "cut")])
+    train(config, reward="curiosity", seed=0, out_dir=tmp_path / "cut", resume=True, progress=False)
+    assert_same_run_folders(tmp_path / "alone" / "c0", tmp_path / "cut")

@@ -8,8 +8,9 @@ import pytest
 
 from explore_kit.cli import main
 from explore_kit.config import paper, quick
-from explore_kit.experiments.study import (ARMS, check_arms, quick_config, study, study_config, sweep_dir,
-                               validation_score)
+from explore_kit.experiments.study import (ARMS, check_arms, check_env_steps, quick_config,
+                                          study, study_config, sweep_dir, trained_env_steps,
+                                          validation_score)
 from explore_kit.learn.train import train
 
 
@@ -19,9 +20,11 @@ def without_wall_time(path):
 
 
 def tiny():
+    """A budget of 60 env steps per run, episodes of at most 30 steps, twin world."""
     base = quick_config()
-    return replace(base, episodes=2, env=replace(base.env, max_steps=30), validation_every=1,
-                   agent=replace(base.agent, epsilon_decay_episodes=1))
+    return replace(base, episodes=60, total_steps=60, validation_every=1,
+                   env=replace(base.env, max_steps=30, sim="twin"),
+                   agent=replace(base.agent, epsilon_decay_steps=20))
 
 
 def test_the_arms_are_the_issues_six():
@@ -39,6 +42,21 @@ def test_the_sweep_scores_only_checks_after_epsilon_decayed(tmp_path):
     config = replace(quick(), agent=replace(quick().agent, epsilon_decay_episodes=20))
     assert validation_score(tmp_path, config) == (15.0, 2)
     late = replace(quick(), agent=replace(quick().agent, epsilon_decay_episodes=500))
+    assert validation_score(tmp_path, late) == (20.0, 1)  # too short: its last check
+
+
+def test_with_a_step_budget_the_sweep_scores_checks_made_after_epsilon_decayed_in_steps(tmp_path):
+    # Checks after episodes 1, 3, 5, made after 30, 150 and 170 env steps (log.csv's steps).
+    (tmp_path / "validation.csv").write_text(
+        "episode,explored_m2_mean,steps_mean,collisions,wall_s\n"
+        "1,50.0,1,0,0\n3,10.0,1,0,0\n5,20.0,1,0,0\n")
+    (tmp_path / "log.csv").write_text("episode,steps\n0,10\n1,20\n2,100\n3,20\n4,10\n5,10\n")
+    assert check_env_steps(tmp_path) == {0: 10, 1: 30, 2: 130, 3: 150, 4: 160, 5: 170}
+    assert trained_env_steps(tmp_path) == 170
+    # Decayed over 150 steps: the checks after 150 and 170 steps, though episode 3 < 150.
+    config = replace(quick(), total_steps=170, agent=replace(quick().agent, epsilon_decay_steps=150))
+    assert validation_score(tmp_path, config) == (15.0, 2)
+    late = replace(config, agent=replace(config.agent, epsilon_decay_steps=171))
     assert validation_score(tmp_path, late) == (20.0, 1)  # too short: its last check
 
 
@@ -81,7 +99,15 @@ def test_a_small_study_end_to_end(tmp_path):
     assert "poi_over_reflex" in table["rnd"] and "poi_over_reflex" in table["extrinsic"]
     made = json.loads((out / "study.json").read_text())
     assert made["command"] and len(made["commit"] or "0" * 40) == 40 and "versions" in made
+    # Every run trained the same budget of env steps, whatever its episodes: study.json says so.
+    assert made["env_steps"] == {f"{arm}_seed{s}": 60 for arm in ("extrinsic", "rnd") for s in (0, 1)}
+    assert [r["env_steps"] for r in made["sweep"]] == [60, 60]
+    episodes = [len((out / "runs" / name / "log.csv").read_text().splitlines()) - 1
+                for name in made["env_steps"]]
+    assert all(n >= 2 for n in episodes)
     text = (out / "study.md").read_text()
+    assert "a budget of 60 env steps per run (trained: 60 env steps each)" in text
+    assert "epsilon decayed over the first 20" in text and "60 episodes of" not in text
     assert "P(arm > extrinsic)" in text and "P(arm > reflex)" in text and "| rnd | scale |" in text
     # Called again, nothing is trained anew and the table is the same.
     again = study(out, arms=("extrinsic", "rnd"), seeds=(0, 1), config=tiny(), sweep_seeds=(100,),
@@ -99,21 +125,28 @@ def test_bad_arms_and_seeds_are_one_sentence(capsys):
     assert "explore-kit study: The study compares every arm with 'extrinsic'" in capsys.readouterr().err
     with pytest.raises(ValueError, match="at least 2 seeds"):
         study("unused", seeds=(0,))
+    # A budget that could end before the sweep's first validation check is refused up front.
+    short = replace(tiny(), total_steps=20, validation_every=2)  # one episode of 30 steps may do
+    with pytest.raises(ValueError, match="a budget of 20 env steps may end after 1 episodes of 30 "
+                                         "steps: give a budget of at least 60 env steps"):
+        study("unused", arms=("extrinsic", "rnd"), config=short, seeds=(0, 1))
 
 
-def test_the_quick_preset_is_a_few_short_episodes():
+def test_the_quick_preset_is_a_few_hundred_env_steps():
     config = quick_config()
-    assert config.episodes <= 5 and config.env.max_steps <= 60
-    assert config.agent.epsilon_decay_episodes < config.episodes
+    assert 100 <= config.total_steps <= 500 and config.env.max_steps <= 60
+    assert config.episodes >= config.total_steps  # an upper bound only: never reached first
+    assert config.agent.epsilon_decay_steps == 0.3 * config.total_steps
 
 
-def test_the_study_preset_is_the_papers_but_shorter():
+def test_the_study_preset_is_the_papers_but_a_budget_of_env_steps():
     config, paper_config = study_config(), paper()
-    assert (config.episodes, config.agent.epsilon_decay_episodes, config.validation_every,
-            config.eval_episodes) == (200, 100, 20, 20)
+    assert (config.total_steps, config.agent.epsilon_decay_steps, config.validation_every,
+            config.eval_episodes) == (20_000, 6_000, 20, 20)
+    # episodes only bounds a run: every episode takes a step, so none stops short of the budget.
+    assert config.episodes >= config.total_steps
     # Everything else is the paper's: the same nets, memory, rewards, env and validation starts.
-    assert replace(config, episodes=paper_config.episodes, validation_every=paper_config.validation_every,
-                   eval_episodes=paper_config.eval_episodes, agent=replace(config.agent, epsilon_decay_episodes=300)) == paper_config
-    # The sweep scores six checks made after epsilon decayed: episodes 99, 119, ..., 199.
-    checks = range(config.validation_every - 1, config.episodes, config.validation_every)
-    assert [e for e in checks if e + 1 >= config.agent.epsilon_decay_episodes] == list(range(99, 200, 20))
+    assert replace(config, episodes=paper_config.episodes, total_steps=None,
+                   validation_every=paper_config.validation_every,
+                   eval_episodes=paper_config.eval_episodes,
+                   agent=replace(config.agent, epsilon_decay_steps=None)) == paper_config

@@ -176,3 +176,103 @@ def test_a_stored_config_reads_back_and_an_unknown_field_is_refused():
     assert from_dict(stored) == paper()
     with pytest.raises(ValueError, match="Unknown AgentConfig field 'gama'"):
         from_dict({**stored, "agent": {**stored["agent"], "gama": 0.9}})
+
+
+# --- a step budget (TrainConfig.total_steps, issue 21) ------------------------------------------
+
+
+def budget(total_steps=150, episodes=200, **agent):
+    """A step budget in the twin world: episodes of at most 40 steps, epsilon over 60 steps."""
+    config = quick()
+    return replace(config, episodes=episodes, total_steps=total_steps, eval_episodes=2,
+                   env=EnvConfig(sim="twin", max_steps=40), validation_every=2, validation_starts=1,
+                   agent=replace(config.agent, epsilon_decay_steps=60, **agent))
+
+
+def test_a_step_budget_ends_every_run_with_exactly_its_env_steps(tmp_path):
+    # Two rewards and seeds whose episodes end at different lengths: the runs play different
+    # numbers of episodes, and each ends with exactly the budget, its last episode cut there.
+    counts = []
+    for reward, seed in (("extrinsic", 0), ("curiosity", 3)):
+        out = tmp_path / f"{reward}{seed}"
+        rows = train(budget(), reward=reward, seed=seed, out_dir=out, progress=False)
+        logged = read_log(out / "log.csv")
+        assert sum(r["steps"] for r in logged) == 150 == sum(r["steps"] for r in rows)
+        assert all(1 <= r["steps"] <= 40 for r in logged)
+        counts.append((len(logged), [r["steps"] for r in logged]))
+    assert counts[0][0] != counts[1][0], counts  # unequal episodes, equal steps
+    # The cut: a budget that ends inside an episode truncates it there, without a collision.
+    whole = train(budget(total_steps=1000, episodes=6), reward="extrinsic", seed=0, progress=False)
+    first = [r["steps"] for r in whole]
+    assert len(first) == 6 and sum(first) < 1000  # episodes bounds the run: 6 at most
+    cut_at = first[0] + first[1] - 1 if first[1] > 1 else first[0] + 1
+    cut = train(budget(total_steps=cut_at, episodes=6), reward="extrinsic", seed=0, progress=False)
+    assert [r["steps"] for r in cut] == [first[0], cut_at - first[0]]
+    assert cut[1]["steps"] < first[1] and not cut[1]["collided"] and cut[0] == {
+        **whole[0], "wall_s": cut[0]["wall_s"]}
+
+
+def test_with_a_step_budget_epsilon_falls_with_every_env_step(monkeypatch):
+    from explore_kit.learn.agent import DDQNAgent
+    from explore_kit.learn.train import epsilon_at_step
+
+    used = []
+    act = DDQNAgent.act
+    monkeypatch.setattr(DDQNAgent, "act", lambda self, obs, epsilon, rng: (
+        used.append(epsilon), act(self, obs, epsilon, rng))[1])
+    config = budget(total_steps=100)
+    rows = train(config, reward="extrinsic", seed=1, progress=False)
+    assert len(used) == 100 and len(rows) > 1
+    assert used == [epsilon_at_step(t, config.agent) for t in range(100)]
+    assert used[0] == 1.0 and used[30] == pytest.approx(1.0 - 0.5 * 0.95) and used[60:] == pytest.approx([0.05] * 40)
+    # log.csv's epsilon: that of each episode's first step, whatever the episodes' lengths.
+    starts = np.cumsum([0] + [r["steps"] for r in rows[:-1]])
+    assert [r["epsilon"] for r in rows] == [epsilon_at_step(int(t), config.agent) for t in starts]
+    # Without epsilon_decay_steps the episode schedule is kept, one epsilon per episode.
+    used.clear()
+    plain = replace(config, agent=replace(config.agent, epsilon_decay_steps=None))
+    rows = train(plain, reward="extrinsic", seed=1, progress=False)
+    assert [r["epsilon"] for r in rows] == [epsilon_at(e, plain.agent) for e in range(len(rows))]
+    assert used == [epsilon_at(e, plain.agent) for e, r in enumerate(rows) for _ in range(r["steps"])]
+
+
+def test_a_run_cut_mid_budget_resumes_to_the_uninterrupted_run(tmp_path, capsys):
+    config = budget(total_steps=160)
+    whole = tmp_path / "whole"
+    train(config, reward="curiosity", seed=2, out_dir=whole, progress=False)
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):  # mid-episode 3, after 3 episodes' steps
+        train(config, reward="curiosity", seed=2, out_dir=cut, progress=False,
+              recorder=CtrlCAt(episode=3, step=2), record_every=1)
+    assert "resume=True" in capsys.readouterr().out
+    kept = read_log(cut / "log.csv")
+    assert len(kept) == 3 and sum(r["steps"] for r in kept) < 160
+    rows = train(config, reward="curiosity", seed=2, out_dir=cut, progress=False, resume=True)
+    assert rows[0]["episode"] == 3
+    for name in ("log.csv", "validation.csv"):
+        assert strip_wall_time(cut / name) == strip_wall_time(whole / name), name
+    for name in ("best.pt", "best_paper.pt", "last.pt"):
+        assert (cut / name).read_bytes() == (whole / name).read_bytes(), name
+    assert sum(r["steps"] for r in read_log(cut / "log.csv")) == 160
+    assert not (cut / "checkpoint.pt").exists()
+
+
+def test_the_progress_bar_counts_the_step_budget(capsys):
+    train(budget(total_steps=90), reward="extrinsic", seed=0, progress=True)
+    err = capsys.readouterr().err
+    assert "90/90" in err and "step" in err
+
+
+@pytest.mark.parametrize("value", [0, -5, 2.5, True])
+def test_a_bad_step_budget_is_one_sentence_naming_the_field(value):
+    from explore_kit.config import AgentConfig, TrainConfig
+
+    with pytest.raises(ValueError, match=r"^TrainConfig.total_steps must be None or a whole number "
+                                         r"of env steps of at least 1, got .*\.$"):
+        replace(quick(), total_steps=value)
+    if value != 0:  # 0 decay steps is allowed: epsilon_end from the first step
+        with pytest.raises(ValueError, match=r"^AgentConfig.epsilon_decay_steps must be None or a "
+                                             r"whole number of env steps of at least 0, got "):
+            AgentConfig(epsilon_decay_steps=value)
+    assert TrainConfig(total_steps=1).total_steps == 1
+    assert AgentConfig(epsilon_decay_steps=0).epsilon_decay_steps == 0

@@ -1,6 +1,9 @@
 """`explore-kit study`: would a better curiosity have helped? Six arms, one protocol (issue 9).
 
-Arms (`ARMS`), each trained on Map-1 with N seeds and the paper's Double DQN:
+Arms (`ARMS`), each trained on Map-1 with N seeds and the paper's Double DQN, every run for
+the same budget of env steps (`study_config`: 20,000, TrainConfig.total_steps; an arm whose
+episodes end early in collisions plays more of them, not fewer steps), epsilon decayed over the
+first 6,000 of them (AgentConfig.epsilon_decay_steps):
 
     extrinsic             Eq. 8 alone
     curiosity             the paper: Eq. 8 + scale * the forward model's error (Eq. 9)
@@ -15,8 +18,10 @@ The protocol:
 1. **Sweep** (arms with a scale): every value of the arm's `sweep` trained with `SWEEP_SEEDS`
    (never the study's seeds) on Map-1. The score of a run is its greedy policy's mean explored
    area on Map-1's *validation* starts (validation.csv), averaged over the checks made after
-   epsilon has decayed (episode >= AgentConfig.epsilon_decay_episodes; if a run is too short
-   for one, its last check). The arm keeps the value with the best mean score over sweep seeds
+   epsilon has decayed (with a step budget: checks made once the run had taken
+   AgentConfig.epsilon_decay_steps env steps, read from log.csv's steps; without one, episode
+   + 1 >= AgentConfig.epsilon_decay_episodes; if a run is too short for one, its last check).
+   The arm keeps the value with the best mean score over sweep seeds
    (the first listed on a tie). Nothing is tuned on Map-2 or the real maps. The sweep's run
    folders stay in out/sweep/ and its scores in sweep.csv / sweep.json.
 2. **Runs**: every arm, at its chosen value, for every seed: `train`, then `reproduce`'s
@@ -28,13 +33,14 @@ The protocol:
    (difference paired by start, probability of improvement); out/compare.*, coverage_*.png and
    bars_*.png as `reproduce` writes them; then study.md / study.json, the study's table (IQM
    [95 % CI], P(arm > extrinsic), P(arm > reflex), P(arm > frontier) per map) and
-   study_iqm.png.
+   study_iqm.png. study.json's `env_steps` holds the env steps every run trained, summed
+   from its log.csv, so a reader can check they are equal (`trained_env_steps`).
 
 The sweep's runs, and then the study's, are dealt into `jobs` populations (one per core:
 `reproduce.train_and_test`, `population.train_population`; every arm can share one, each run's
 folder byte for byte what `train` alone writes). Populations and baselines go through
 `executors.run_tasks`, so `--executor ray` spreads them over a cluster (`--jobs` as its CPUs).
-`quick_config()` and `QUICK_*` make `--quick` a smoke test of every arm in a few episodes.
+`quick_config()` and `QUICK_*` make `--quick` a smoke test of every arm in a few hundred env steps.
 """
 
 from __future__ import annotations
@@ -61,7 +67,7 @@ from explore_kit.store.layout import baseline_results_file, results_file
 from explore_kit.store.logs import format_row, read_log
 from explore_kit.store.manifest import git_commit, invocation_command, package_versions
 from explore_kit.store.lock import FolderLock
-from explore_kit.store.run_folder import BEST_FILE, VALIDATION_FILE
+from explore_kit.store.run_folder import BEST_FILE, LOG_FILE, VALIDATION_FILE
 
 # --- the arms ---------------------------------------------------------------------------------
 
@@ -110,29 +116,42 @@ QUICK_SWEEP_VALUES = 2
 """--quick sweeps the first two values of each arm, one seed each."""
 
 
-STUDY_EPISODES, STUDY_DECAY_EPISODES, STUDY_VALIDATION_EVERY, STUDY_TEST_STARTS = 200, 100, 20, 20
+STUDY_STEPS, STUDY_DECAY_STEPS = 20_000, 6_000
+"""Every study run's training budget [env steps] (TrainConfig.total_steps), and the env steps
+over which its epsilon decays (AgentConfig.epsilon_decay_steps: the first 30 %)."""
+STUDY_EPISODES = STUDY_STEPS
+"""The most episodes a study run may play (TrainConfig.episodes): an upper bound only, as
+large as the budget, so that no run, however early its episodes end, stops short of it."""
+STUDY_VALIDATION_EVERY, STUDY_TEST_STARTS = 20, 20
+QUICK_STEPS, QUICK_DECAY_STEPS = 240, 72
+"""--quick's budget and epsilon decay [env steps]: a smoke test, at least four episodes (of at
+most 60 steps)."""
 
 
 def study_config() -> TrainConfig:
-    """The study's preset: the paper's (`config.paper()`) but 200 episodes, epsilon decayed over
-    the first 100, a validation check every 20, and tests from the first 20 of each map's 50
-    fixed starts, so that 60 runs and a sweep fit a 2-core machine. In the reference run
-    (epsilon over 300 episodes) the greedy policy's mean Map-1 validation area at episode 200
-    was 20.5 m² (extrinsic) and 19.7 m² (curiosity), against 20.2 and 23.6 at episode 1,000
-    (ten seeds), so the short study can understate a reward that learns slowly.
+    """The study's preset: the paper's (`config.paper()`) but a budget of 20,000 env steps per
+    run (TrainConfig.total_steps; about what 200 episodes gave, and the same for every arm, the
+    last episode cut at the budget), epsilon decayed over the first 6,000 of them
+    (AgentConfig.epsilon_decay_steps), a validation check every 20 episodes, and tests from the
+    first 20 of each map's 50 fixed starts, so that 60 runs and a sweep fit a 2-core machine.
+    `episodes` (20,000) is only an upper bound: every episode takes at least one step. In the
+    reference run (epsilon over 300 episodes) the greedy policy's mean Map-1 validation area
+    at episode 200 was 20.5 m² (extrinsic) and 19.7 m² (curiosity), against 20.2 and 23.6 at
+    episode 1,000 (ten seeds), so the short study can understate a reward that learns slowly.
     `--preset paper` trains the paper's 1,000 episodes."""
     base = paper()
-    return replace(base, episodes=STUDY_EPISODES, validation_every=STUDY_VALIDATION_EVERY,
-                   eval_episodes=STUDY_TEST_STARTS,
-                   agent=replace(base.agent, epsilon_decay_episodes=STUDY_DECAY_EPISODES))
+    return replace(base, episodes=STUDY_EPISODES, total_steps=STUDY_STEPS,
+                   validation_every=STUDY_VALIDATION_EVERY, eval_episodes=STUDY_TEST_STARTS,
+                   agent=replace(base.agent, epsilon_decay_steps=STUDY_DECAY_STEPS))
 
 
 def quick_config() -> TrainConfig:
-    """--quick: every arm for a few short episodes (a smoke test; its numbers mean nothing)."""
+    """--quick: every arm for a budget of 240 env steps of episodes of at most 60 (a smoke
+    test; its numbers mean nothing), epsilon decayed over the first 72."""
     base = quick()
-    return replace(base, episodes=4, eval_episodes=2, validation_every=2, validation_starts=2,
-                   env=replace(base.env, max_steps=60),
-                   agent=replace(base.agent, epsilon_decay_episodes=2))
+    return replace(base, episodes=QUICK_STEPS, total_steps=QUICK_STEPS, eval_episodes=2,
+                   validation_every=2, validation_starts=2, env=replace(base.env, max_steps=60),
+                   agent=replace(base.agent, epsilon_decay_steps=QUICK_DECAY_STEPS))
 
 
 def check_arms(names) -> list[str]:
@@ -175,14 +194,35 @@ def population_tasks(runs, config: TrainConfig, jobs: int, overwrite: bool, maps
             for i, group in enumerate(deal(list(runs), jobs))]
 
 
+def trained_env_steps(folder) -> int:
+    """The env steps a run trained [env steps]: the steps of its log.csv, summed."""
+    return int(sum(r["steps"] for r in read_log(Path(folder) / LOG_FILE)))
+
+
+def check_env_steps(folder) -> dict[int, int]:
+    """{episode: the env steps the run had taken when the check after it was made} of every
+    episode in the run's log.csv: the steps of that episode and all before it, summed."""
+    rows = read_log(Path(folder) / LOG_FILE)
+    steps = np.cumsum([int(r["steps"]) for r in rows]).tolist()
+    return dict(zip((int(r["episode"]) for r in rows), steps))
+
+
 def validation_score(folder, config: TrainConfig) -> tuple[float, int]:
     """(mean explored m² of the checks after epsilon decayed, how many) of a sweep run; its
-    last check alone if none came after the decay."""
+    last check alone if none came after the decay. With AgentConfig.epsilon_decay_steps, a
+    check is late once the run had taken that many env steps when it was made (`check_env_steps`,
+    from log.csv); otherwise once episode + 1 >= epsilon_decay_episodes."""
     rows = read_log(Path(folder) / VALIDATION_FILE)
     if not rows:
         raise ValueError(f"Sweep run '{folder}' has no validation check: train it for at least "
                          f"validation_every = {config.validation_every} episodes.")
-    late = [r for r in rows if r["episode"] + 1 >= config.agent.epsilon_decay_episodes] or rows[-1:]
+    decay_steps = config.agent.epsilon_decay_steps
+    if decay_steps is None:
+        late = [r for r in rows if r["episode"] + 1 >= config.agent.epsilon_decay_episodes]
+    else:
+        at = check_env_steps(folder)
+        late = [r for r in rows if at[int(r["episode"])] >= decay_steps]
+    late = late or rows[-1:]
     return float(np.mean([r["explored_m2_mean"] for r in late])), len(late)
 
 
@@ -226,6 +266,8 @@ def study(out_dir="runs/study", arms=tuple(ARMS), seeds=DEFAULT_SEEDS, config: T
         runs_s = time.perf_counter() - start - sweep_s
         result = report(out, arms, seeds, config, maps, baselines)
         result.update(chosen_scales=chosen, sweep=sweep_rows, seeds=list(seeds),
+                      env_steps={f"{arm}_seed{seed}": trained_env_steps(run_dir(out, arm, seed))
+                                 for arm in arms for seed in seeds},
                       sweep_seeds=list(sweep_seeds), config=config.to_dict(),
                       arms={a: {"reward": ARMS[a].reward, "curiosity": ARMS[a].curiosity,
                                 "scale_field": ARMS[a].scale_field} for a in arms},
@@ -252,6 +294,14 @@ def check_study_inputs(arms, config: TrainConfig, sweep_values, maps, baselines)
         raise ValueError(f"The sweep picks each arm's scale by its validation checks, one every "
                          f"validation_every = {config.validation_every} episodes: give at least "
                          f"{config.validation_every} episodes, got {config.episodes}.")
+    # With a step budget a run plays at least ceil(total_steps / max_steps) episodes.
+    fewest = None if config.total_steps is None else -(-config.total_steps // config.env.max_steps)
+    if swept and fewest is not None and fewest < config.validation_every:
+        raise ValueError(f"The sweep picks each arm's scale by its validation checks, one every "
+                         f"validation_every = {config.validation_every} episodes, and a budget of "
+                         f"{config.total_steps} env steps may end after {fewest} episodes of "
+                         f"{config.env.max_steps} steps: give a budget of at least "
+                         f"{config.validation_every * config.env.max_steps} env steps.")
 
 
 def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, executor, address,
@@ -266,8 +316,10 @@ def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, execut
     rows = []
     for arm, value, seed in plan:
         score, checks = validation_score(sweep_dir(out, arm, value, seed), config)
+        folder = sweep_dir(out, arm, value, seed)
         rows.append({"arm": arm, "field": ARMS[arm].scale_field, "value": value, "seed": seed,
-                     "validation_explored_m2": score, "checks": checks})
+                     "validation_explored_m2": score, "checks": checks,
+                     "env_steps": trained_env_steps(folder)})
     chosen = {}
     for arm in dict.fromkeys(r["arm"] for r in rows):
         values = list(dict.fromkeys(r["value"] for r in rows if r["arm"] == arm))
@@ -360,6 +412,22 @@ def _interval(value) -> str:
     return "–" if value is None else f"{value[0]:.2f} [{value[1]:.2f}, {value[2]:.2f}]"
 
 
+def _budget_text(result: dict) -> str:
+    """What every run trained: its step budget and the env steps the runs took (min to max,
+    from study.json's env_steps), or, without a budget, its episodes."""
+    config, max_steps = result["config"], result["config"]["env"]["max_steps"]
+    budget = config.get("total_steps")
+    if budget is None:
+        return f"{config['episodes']} episodes of at most {max_steps} steps"
+    steps = list(result.get("env_steps", {}).values())
+    took = ("" if not steps else f" (trained: {min(steps)} env steps" +
+            (" each)" if min(steps) == max(steps) else f" to {max(steps)}, not equal)"))
+    decay = config["agent"].get("epsilon_decay_steps")
+    decay_text = "" if decay is None else f", epsilon decayed over the first {decay}"
+    return (f"a budget of {budget} env steps per run{took}, in episodes of at most "
+            f"{max_steps} steps (the last cut at the budget){decay_text}")
+
+
 def markdown(result: dict) -> str:
     """study.md: the chosen scales, the study's table per map, then compare.md's tables."""
     parts = ["## Chosen scales (Map-1 validation starts, after epsilon decayed)", "",
@@ -384,8 +452,7 @@ def markdown(result: dict) -> str:
             parts.append(f"| {t['arm']} | {iqm_text} | " + " | ".join(cells) + " |")
     wall = result["wall_s"]
     parts += ["", f"Seeds {result['seeds']}, sweep seeds {result['sweep_seeds']}, "
-              f"{result['config']['episodes']} episodes of at most "
-              f"{result['config']['env']['max_steps']} steps; wall time {wall['total']:.0f} s "
+              f"{_budget_text(result)}; wall time {wall['total']:.0f} s "
               f"(sweep {wall['sweep']:.0f} s). Made by `{result.get('command', '?')}` at commit "
               f"{(result.get('commit') or '?')[:7]}"
               f"{' with uncommitted changes' if result.get('uncommitted_changes') else ''}.",

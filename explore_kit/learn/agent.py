@@ -6,7 +6,8 @@ The pieces, in the order a notebook meets them:
   `td_target` picks one (AgentConfig.target).
 - `td_loss`: the Huber or squared TD error; `fast_q_update` one gradient step of it on the
   fast backend (one run, or K runs of a population at once).
-- `epsilon_at`: the exploration rate of an episode.
+- `epsilon_at`: the exploration rate of an episode; `epsilon_at_step` of an env step, for a
+  run whose epsilon decays over env steps (AgentConfig.epsilon_decay_steps).
 - `DDQNAgent`: epsilon-greedy `act`, one gradient step `update`, `sync_target`, `save`.
 
 Its parts live next door: the networks in `explore_kit.learn.nets` (`MLP`, `QNetwork`,
@@ -146,6 +147,19 @@ def epsilon_at(episode: int, config: AgentConfig) -> float:
     if config.epsilon_decay_episodes <= 0:
         return config.epsilon_end
     progress = min(1.0, episode / config.epsilon_decay_episodes)
+    return config.epsilon_start + progress * (config.epsilon_end - config.epsilon_start)
+
+
+def epsilon_at_step(step: int, config: AgentConfig) -> float:
+    """Exploration rate of the action at env step `step` of a run (from 0, counted over all its
+    episodes): linear from epsilon_start to epsilon_end over epsilon_decay_steps [env steps],
+    then constant. ValueError if the config decays over episodes (epsilon_decay_steps None)."""
+    if config.epsilon_decay_steps is None:
+        raise ValueError("epsilon_at_step needs AgentConfig.epsilon_decay_steps; this config "
+                         "decays epsilon over episodes (epsilon_at).")
+    if config.epsilon_decay_steps <= 0:
+        return config.epsilon_end
+    progress = min(1.0, step / config.epsilon_decay_steps)
     return config.epsilon_start + progress * (config.epsilon_end - config.epsilon_start)
 
 

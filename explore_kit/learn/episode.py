@@ -59,8 +59,12 @@ class EpisodeSums:
 
 
 def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", seed=None,
-                options=None) -> dict:
+                options=None, max_steps: int | None = None) -> dict:
     """Play one episode with `act(obs) -> action`; returns its log row.
+
+    max_steps: end the episode after at most this many steps [env steps], truncated (the
+    learner told terminated=False, as at the env's own limit; what a run's step budget,
+    TrainConfig.total_steps, leaves); None: the env's limit alone (EnvConfig.max_steps).
 
     `seed` and `options` go to `env.reset` (options={"pose": (x, y, heading)} sets the start).
     `learner(obs, action, reward, next_obs, terminated) -> (r_int, loss_q, loss_f)` is
@@ -93,7 +97,7 @@ def run_episode(env, act, *, learner=None, recorder=None, episode=0, root="", se
                               explored=explored, reward_extrinsic=reward,
                               reward_intrinsic=0.0 if math.isnan(r_int) else r_int, root=root)
         obs = next_obs
-        if terminated or truncated:
+        if terminated or truncated or (max_steps is not None and info["step"] >= max_steps):
             break
     return sums.row(info)
 

@@ -3,7 +3,8 @@
     run = Run.start(config, "map1", "curiosity", seed=0, out_dir="runs/c0")  # or resume=True
     try:
         while not run.done:
-            row = <play episode run.episode: act with run.epsilon, learn with run.learner>
+            row = <play episode run.episode: act with run.epsilon_at(k) at its k-th step,
+                   learn with run.learner, stop after at most run.steps_left steps>
             run.end_episode(row)   # target sync, selection, validation, log, checkpoint
         run.finish()               # last.pt, best.pt, no checkpoint left
     finally:
@@ -12,6 +13,10 @@
 `train` plays each episode with `episode.run_episode`; a population steps many runs in lock
 step and ends their episodes through the same `end_episode`, so a run folder is written the
 same way by both.
+
+With a step budget (TrainConfig.total_steps) a run is done once it has taken that many env
+steps (`env_steps`, the steps of its ended episodes, kept in its checkpoint); its last
+episode is cut at the budget (`budget_reached`: truncated, not a collision).
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ import numpy as np
 import torch
 
 from explore_kit.config import TrainConfig
-from explore_kit.learn.agent import DDQNAgent, epsilon_at
+from explore_kit.learn.agent import DDQNAgent, epsilon_at, epsilon_at_step
 from explore_kit.learn.replay import ReplayBuffer
 from explore_kit.learn.curiosity import make_curiosity
 from explore_kit.learn.episode import make_env
@@ -105,6 +110,7 @@ class Run:
         self.folder: RunFolder | None = None
         self.validator: Validator | None = None
         self.episode = 0  # the next episode to play
+        self.env_steps = 0  # env steps of the episodes ended so far [env steps]
 
     # --- the lifecycle ----------------------------------------------------------------------
 
@@ -142,13 +148,38 @@ class Run:
 
     @property
     def done(self) -> bool:
-        """True once the run has played all config.episodes episodes."""
-        return self.episode >= self.config.episodes
+        """True once the run has played all config.episodes episodes or, with a step budget,
+        taken config.total_steps env steps."""
+        budget = self.config.total_steps
+        return self.episode >= self.config.episodes or (
+            budget is not None and self.env_steps >= budget)
+
+    @property
+    def steps_left(self) -> int | None:
+        """Env steps left in the budget before the next episode [env steps] (None: no budget)."""
+        budget = self.config.total_steps
+        return None if budget is None else max(0, budget - self.env_steps)
+
+    def budget_reached(self, step: int) -> bool:
+        """True if the next episode's `step`-th step (from 1) spends the last of the step
+        budget: the episode ends there, truncated (always False without a budget)."""
+        left = self.steps_left
+        return left is not None and step >= left
+
+    def epsilon_at(self, step: int = 0) -> float:
+        """The exploration rate of the next episode's action at its step `step` (from 0):
+        with AgentConfig.epsilon_decay_steps, `agent.epsilon_at_step` of the run's env step
+        env_steps + step; else the episode's (`agent.epsilon_at`), the same at every step."""
+        agent = self.config.agent
+        if agent.epsilon_decay_steps is None:
+            return epsilon_at(self.episode, agent)
+        return epsilon_at_step(self.env_steps + step, agent)
 
     @property
     def epsilon(self) -> float:
-        """The exploration rate of the next episode (`agent.epsilon_at`)."""
-        return epsilon_at(self.episode, self.config.agent)
+        """The exploration rate of the next episode's first action (`epsilon_at(0)`), as its
+        log row's epsilon column records it."""
+        return self.epsilon_at(0)
 
     @property
     def reset_seed(self) -> int | None:
@@ -164,6 +195,7 @@ class Run:
         config, folder, episode = self.config, self.folder, self.episode
         if (episode + 1) % config.agent.target_sync_episodes == 0:
             self.agent.sync_target()
+        self.env_steps += int(row["steps"])
         if folder is not None:
             self._keep(row, episode)
         self.episode = episode + 1
@@ -210,6 +242,7 @@ class Run:
     def state(self, next_episode: int) -> dict:
         """The checkpoint after `next_episode` episodes, all but the replay memory."""
         return {"episode": next_episode,
+                "env_steps": self.env_steps,
                 "agent": self.agent.state_dict(),
                 "curiosity": self.curiosity.state_dict() if self.curiosity is not None else {},
                 "rng": json.dumps(self.rng.bit_generator.state),
@@ -219,7 +252,10 @@ class Run:
                 **({"normalizer": self.normalizer.state_dict()} if self.normalizer else {})}
 
     def restore(self, state: dict) -> int:
-        """Load a `state()` back; returns the next episode."""
+        """Load a `state()` back; returns the next episode. A checkpoint written before
+        checkpoints counted env steps reads as 0 of them: such a run has no step budget (its
+        config.json would differ) and decays epsilon over episodes."""
+        self.env_steps = int(state.get("env_steps", 0))
         self.agent.load_state_dict(state["agent"], "The checkpoint's agent")
         if self.curiosity is not None:
             self.curiosity.load_state_dict(state["curiosity"], "The checkpoint's curiosity")

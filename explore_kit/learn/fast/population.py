@@ -3,10 +3,10 @@ updated together by batched matrix products.
 
 Each run is a `run.Run`, started, ended episode by episode and finished by the same methods
 `train` calls, so it keeps everything `train` gives it: its env, RNGs, replay memory, epsilon,
-target sync, log, validation, checkpoints and policies, in a run folder written exactly as
-`train` writes it (so `train(..., resume=True)` resumes a member's folder, and a population
-resumes folders that `train` started). What the runs share is the arithmetic: every tick
-each run takes one env step, and then one `fastnets.StackedMLP` op per layer computes the
+step budget, target sync, log, validation, checkpoints and policies, in a run folder written
+exactly as `train` writes it (so `train(..., resume=True)` resumes a member's folder, and a
+population resumes folders that `train` started). What the runs share is the arithmetic: every
+tick each run takes one env step, and then one `fastnets.StackedMLP` op per layer computes the
 forward and backward passes of all K Q-networks (and of all the paper's forward models), one
 `fastnets.StackedAdam` step updates them all. The study's other options (issue 9) ride along:
 a normalised or coverage reward is each run's own arithmetic on its own numbers
@@ -68,7 +68,8 @@ class Member:
         self.history: list[dict] = []
         self.obs = None  # the current scan; None: the next tick starts an episode
         self.sums: EpisodeSums | None = None
-        self.epsilon = math.nan
+        self.epsilon = math.nan  # of the episode's first action, as its log row says
+        self.step = 0  # steps taken in the current episode [env steps]
 
     @property
     def episode(self) -> int:
@@ -77,7 +78,7 @@ class Member:
 
     @property
     def done(self) -> bool:
-        """True once the run has trained all its episodes."""
+        """True once the run has trained all its episodes or spent its step budget."""
         return self.run.done
 
     def begin_episode(self) -> None:
@@ -85,10 +86,15 @@ class Member:
         self.sums = EpisodeSums(self.run.episode)
         self.obs, _ = self.run.env.reset(seed=self.run.reset_seed)
         self.epsilon = self.run.epsilon
+        self.step = 0
 
     def act(self) -> int:
-        """Epsilon-greedy, per run: rng.random(), then rng.integers or the greedy action."""
-        return self.run.agent.act(self.obs, self.epsilon, self.run.rng)
+        """Epsilon-greedy, per run: rng.random(), then rng.integers or the greedy action;
+        epsilon the episode's, or that of this env step (`Run.epsilon_at`, as train's)."""
+        epsilon = (self.epsilon if self.config.agent.epsilon_decay_steps is None
+                   else self.run.epsilon_at(self.step))
+        self.step += 1
+        return self.run.agent.act(self.obs, epsilon, self.run.rng)
 
     def store(self, action: int, reward: float, next_obs, terminated: bool, r_int: float) -> None:
         """The transition into the replay memory with the reward the run's Learner stores
@@ -108,9 +114,10 @@ class Member:
     def end_step(self, next_obs, terminated: bool, truncated: bool, info: dict) -> dict | None:
         """Move on to `next_obs`; at an episode's end do what train() does after one
         (`Run.end_episode`, with this member's torch RNG state in place, as its checkpoint
-        stores it) and return the log row."""
+        stores it) and return the log row. An episode that spends the run's step budget ends
+        there, truncated (`Run.budget_reached`), as `run_episode(max_steps=...)` ends it."""
         self.obs = next_obs
-        if not (terminated or truncated):
+        if not (terminated or truncated or self.run.budget_reached(info["step"])):
             return None
         row = self.sums.row(info)
         row["epsilon"] = self.epsilon
@@ -321,14 +328,21 @@ def _run(population: Population, progress) -> None:
     """Tick until every member has finished (each keeps its rows in `history`)."""
     members = population.members
     bar = None
+    # Over env steps when every member has a step budget (one step per member per tick).
+    in_steps = bool(members) and all(m.config.total_steps is not None for m in members)
     if progress is not False and progress is not None:  # True, or the bar's line number
-        bar = tqdm(total=sum(m.config.episodes - m.episode for m in members), unit="ep",
+        total = (sum(m.run.steps_left for m in members) if in_steps
+                 else sum(m.config.episodes - m.episode for m in members))
+        bar = tqdm(total=total, unit="step" if in_steps else "ep",
                    desc=f"population of {len(members)}", dynamic_ncols=True,
                    position=0 if progress is True else int(progress))
     try:
         while population.members:
+            stepping = len(population.members)
             ended = population.tick()
-            if bar is not None and ended:
+            if bar is not None and in_steps:
+                bar.update(stepping)
+            elif bar is not None and ended:
                 bar.update(len(ended))
     finally:
         if bar is not None:

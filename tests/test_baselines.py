@@ -293,3 +293,56 @@ def test_a_frontier_across_a_corridor_is_a_goal_though_few_of_its_cells_have_roo
     assert 1 <= (room[14:25, 54] >= 0.45).sum() < 6  # the roomy part alone is "too small"
     plan = plan_to_frontier(grid, start, fp)
     assert plan is not None and grid.cell_of(*plan.path_m[-1])[1] == 54
+
+
+def door_grid(door_cells: int) -> tuple[ExplorationGrid, tuple[float, float]]:
+    """A known room 3 x 2.5 m, a wall 0.3 m thick with a door `door_cells` x 0.1 m wide in
+    it, and a known strip 1 m deep beyond it that ends in the unknown; the robot in the room."""
+    grid = ExplorationGrid(EnvConfig(), resolution_m=0.1)
+    state = np.full((40, 60), OCCUPIED, dtype=np.int8)
+    state[5:35, 5:30] = FREE                          # the room
+    middle = 20
+    state[middle - door_cells // 2:middle - door_cells // 2 + door_cells, 30:33] = FREE  # the door
+    state[5:35, 33:43] = FREE                         # beyond it: seen through the door
+    state[5:35, 43:55] = UNKNOWN
+    grid.state, grid.origin_m = state, (0.0, 0.0)
+    return grid, tuple(grid.centre_of(20, 15))
+
+
+def test_a_door_the_body_fits_through_only_straight_is_planned_through_only_with_squeeze():
+    """A 0.6 m door (the narrowest `world.generate` draws) shuts out a path that keeps the
+    body's whole circle (0.29 m + 0.04 m) from the walls: with `squeeze` the path goes through
+    it, each cell of it at least half the body's width plus the margin from the walls."""
+    fp = Footprint.from_urdf()
+    grid, start = door_grid(6)
+    assert plan_to_frontier(grid, start, fp) is None
+    plan = plan_to_frontier(grid, start, fp, squeeze=True)
+    assert plan is not None and grid.cell_of(*plan.path_m[-1])[1] >= 42  # beyond the door
+    room = clearance_m(grid.state == OCCUPIED, 0.1, 1.0)
+    cells = [tuple(int(v) for v in grid.cell_of(px, py)) for px, py in plan.path_m]
+    assert min(room[c] for c in cells) >= fp.half_width_m + 0.04 - 1e-6
+    assert min(room[c] for c in cells) < fp.body_radius_m + 0.04  # it did squeeze
+    # A door as wide as the whole circle needs is planned through without squeezing, and
+    # squeezing costs more than going round: the squeezed plan is never the cheaper one.
+    wide, start = door_grid(9)
+    plain, squeezed = plan_to_frontier(wide, start, fp), plan_to_frontier(wide, start, fp, squeeze=True)
+    assert plain is not None and squeezed.cost_m <= plain.cost_m + 1e-9
+    # Narrower than the body: shut either way.
+    shut, start = door_grid(3)
+    assert plan_to_frontier(shut, start, fp, squeeze=True) is None
+
+
+def test_the_explorer_squeezes_through_a_narrow_door_only_when_nothing_else_is_left():
+    """The explorer in a room whose only way out is a 0.6 m door: its plan goes through
+    the door (squeezing); given a frontier reachable with room, it keeps to that."""
+    policy = FrontierPolicy(EnvConfig())
+    grid, start = door_grid(6)
+    policy.grid, policy.look, policy.plan = grid, None, None
+    policy._replan(start)
+    assert policy.look is not None and grid.cell_of(*policy.goal)[1] >= 42
+    policy.reset(0)
+    grid, start = door_grid(6)
+    grid.state[11:15, 19:23] = UNKNOWN  # an unseen patch of the room itself, with room round it
+    policy.grid = grid
+    policy._replan(start)
+    assert policy.look is not None and grid.cell_of(*policy.goal)[1] < 30

@@ -136,7 +136,8 @@ class FrontierPolicy(Policy):
     2. picks a new goal when the goal has been seen, reached, or not come nearer for
        `patience` steps: the nearest frontier by path cost on the known grid, kept clear of
        walls by the body (`plan_to_frontier`); every `replan_every` steps it replans the
-       path to the same goal on the grown map (`plan_to_point`);
+       path to the same goal on the grown map (`plan_to_point`); when no frontier can be
+       reached so, it plans through doors the body only fits through straight (`squeeze`);
     3. steers towards the path point `lookahead_m` [m] ahead: turns until the heading is
        within `aligned_deg` of it, drives while it stays within `off_course_deg`; at the
        goal it turns to face the unknown beyond it;
@@ -217,12 +218,10 @@ class FrontierPolicy(Policy):
 
     def _replan(self, centre) -> None:
         self.since_plan, self.turning = 0, None
-        old_goal, plan = self.goal, None
-        if self.look is not None and self._still_frontier() and not self._given_up():
-            # The goal is still worth seeing: a fresh path to it on the grown map.
-            plan = plan_to_point(self.grid, centre, self.goal, self.footprint)
-        if plan is None:
-            plan = plan_to_frontier(self.grid, centre, self.footprint, banned=self.banned)
+        old_goal = self.goal
+        # Paths with room for the whole body first; only if nothing can be reached so, paths
+        # through doors the body fits through straight (a 0.6 m door shuts the first kind).
+        plan = self._plan_exploring(centre, squeeze=False) or self._plan_exploring(centre, squeeze=True)
         exploring = plan is not None
         if not exploring:  # nothing left to explore that can be reached
             plan = plan_to_room(self.grid, centre, self.footprint)
@@ -231,6 +230,16 @@ class FrontierPolicy(Policy):
         self.look = self._into_unknown(self.goal) if exploring else None
         if self.goal is not None and (old_goal is None or math.dist(old_goal, self.goal) > 0.5):
             self.best_gap, self.stalled = math.inf, 0  # a new goal: a new watch on progress
+
+    def _plan_exploring(self, centre, squeeze: bool):
+        """A fresh path to the goal if it is still worth seeing, else to the nearest
+        frontier not given up on; None if neither can be reached."""
+        plan = None
+        if self.look is not None and self._still_frontier() and not self._given_up():
+            plan = plan_to_point(self.grid, centre, self.goal, self.footprint, squeeze=squeeze)
+        if plan is None:
+            plan = plan_to_frontier(self.grid, centre, self.footprint, banned=self.banned, squeeze=squeeze)
+        return plan
 
     def _into_unknown(self, goal) -> tuple[float, float]:
         """A point 1 m from the goal towards the unknown cells around it."""

@@ -16,6 +16,11 @@ The robot's size matters twice, and both come from `explore_kit.world.mapping.Fo
   pivot turn swings the body about one wheel, and the swept circle reaches 0.59 m from the
   axle centre. Paths are therefore made to prefer cells with that much room (a cost on
   cells closer to walls), so the robot usually has room to turn where it has to.
+  That circle shuts every door narrower than about 0.67 m, and the kit's generated maps
+  have doors from 0.6 m: with `squeeze`, a path may also pass cells with half the body's
+  width (plus the margin) of room, where the robot can only drive straight through, at
+  `SQUEEZE_COST` times the cost. The explorer plans so only when nothing can be reached
+  otherwise (`FrontierPolicy._replan`).
 - Safety: `Footprint.hits` tells whether any obstacle point lies inside the body at some
   pose; `predict_poses` says where the body will be after some actions. The policy uses
   both to veto an action that would touch a wall in the next few steps.
@@ -161,18 +166,27 @@ def nearest_goal_path(cost: np.ndarray, start: tuple[int, int], is_goal,
     return None
 
 
+SQUEEZE_COST = 3.0
+"""With `squeeze`: how many times the dearest roomy cell (1 + penalty) a squeezing cell costs."""
+
+
 def path_costs(grid: ExplorationGrid, start: tuple[int, int], footprint: Footprint,
-               margin_m: float, penalty: float) -> tuple[np.ndarray, np.ndarray]:
+               margin_m: float, penalty: float, squeeze: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(cost, room) of every cell for `nearest_goal_path`, and each cell's room [m].
 
     Only known-free cells at least `footprint.body_radius_m + margin_m` from a wall can be on
     a path, and cells with less than the room a pivot needs (`footprint.turn_room_m`) cost
-    up to 1 + `penalty` times their length.
+    up to 1 + `penalty` times their length. With `squeeze`, cells with at least
+    `footprint.half_width_m + margin_m` of room can be on it too (a door the body fits
+    through straight), each at SQUEEZE_COST * (1 + penalty).
     """
     res = grid.resolution_m
     room = clearance_m(grid.state == OCCUPIED, res, footprint.turn_room_m + res)
     block = footprint.body_radius_m + margin_m
     cost = cell_costs(room, block, footprint.turn_room_m, penalty)
+    if squeeze:
+        tight = (room >= footprint.half_width_m + margin_m) & (room < block)
+        cost[tight] = SQUEEZE_COST * (1.0 + penalty)
     cost[grid.state != FREE] = np.inf
     # The robot may stand closer to a wall than a path may run (after a turn, say):
     # let it leave through the known-free cells around it.
@@ -197,13 +211,14 @@ def to_plan(grid: ExplorationGrid, found) -> Plan | None:
 def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
                      margin_m: float = 0.04, penalty: float = 3.0, min_cluster: int = 6,
                      min_goal_m: float = 0.3, goal_room_m: float = 0.45,
-                     banned=()) -> Plan | None:
+                     banned=(), squeeze: bool = False) -> Plan | None:
     """The cheapest path from `start_xy` (the axle centre [m]) to the nearest frontier.
 
     The path runs on the cells of `path_costs`. A goal is a frontier cell with at least
     `goal_room_m` [m] of room (the robot turns there to look into the unknown), in a cluster
     of at least `min_cluster` frontier cells, at least `min_goal_m` [m] from the start, and
     not within 0.5 m of a `banned` world point. None if no such frontier can be reached.
+    `squeeze`: paths may pass doors the body only fits through straight (`path_costs`).
 
     The cluster is counted over all frontier cells, roomy or not: across a corridor 1.0 to
     1.25 m wide only 1 to 3 cells have `goal_room_m` of room, so a cluster of roomy cells
@@ -212,7 +227,7 @@ def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
     """
     res = grid.resolution_m
     start = tuple(int(v) for v in grid.cell_of(*start_xy))
-    cost, room = path_costs(grid, start, footprint, margin_m, penalty)
+    cost, room = path_costs(grid, start, footprint, margin_m, penalty, squeeze)
     every_frontier = frontier_cells(grid.state)
     frontier = every_frontier & (room >= goal_room_m)
     small = np.zeros_like(frontier)
@@ -237,12 +252,13 @@ def plan_to_frontier(grid: ExplorationGrid, start_xy, footprint: Footprint,
 
 
 def plan_to_point(grid: ExplorationGrid, start_xy, goal_xy, footprint: Footprint,
-                  margin_m: float = 0.04, penalty: float = 3.0) -> Plan | None:
+                  margin_m: float = 0.04, penalty: float = 3.0, squeeze: bool = False) -> Plan | None:
     """The cheapest path from `start_xy` to the cell of `goal_xy` (world points [m]), on the
-    cells of `path_costs`; None if it cannot be reached."""
+    cells of `path_costs` (with `squeeze`, through narrow doors too); None if it cannot be
+    reached."""
     start = tuple(int(v) for v in grid.cell_of(*start_xy))
     goal = tuple(int(v) for v in grid.cell_of(*goal_xy))
-    cost, _ = path_costs(grid, start, footprint, margin_m, penalty)
+    cost, _ = path_costs(grid, start, footprint, margin_m, penalty, squeeze)
     if not (0 <= goal[0] < cost.shape[0] and 0 <= goal[1] < cost.shape[1]) or np.isinf(cost[goal]):
         return None
     return to_plan(grid, nearest_goal_path(cost, start, lambda r, c: (r, c) == goal,

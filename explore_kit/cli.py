@@ -371,11 +371,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     stu = sub.add_parser("study", help="six curiosity/coverage arms x N seeds, with intervals")
     stu.add_argument("--quick", action="store_true",
-                     help="every arm for 4 short episodes, 2 seeds (a smoke test, minutes)")
+                     help="every arm for 240 env steps, 2 seeds (a smoke test, minutes)")
     stu.add_argument("--seeds", type=arguments.seeds, help="seeds of each arm (default 0-9; --quick 0,1)")
     stu.add_argument("--preset", choices=("study", "paper"), default="study",
-                     help="study (default): 200 episodes, epsilon decayed over 100; "
-                          "paper: the paper's 1,000 episodes, decayed over 300")
+                     help="study (default): 20,000 env steps per run for every arm, epsilon "
+                          "decayed over the first 6,000; paper: the paper's 1,000 episodes, "
+                          "decayed over 300")
     stu.add_argument("--episodes", type=arguments.positive_int,
                      help="the most episodes per run (default: the preset's; the study and "
                           "--quick presets train a budget of env steps, which fewer episodes "

@@ -358,7 +358,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_ = sub.add_parser("compare", help="policies from the same fixed starts, with intervals")
     cmp_.add_argument("--policies", type=arguments.names, required=True,
                       help="baselines (random,spin,reflex,wall,frontier), .pt files or folders of "
-                           "runs, comma-separated")
+                           "runs, comma-separated; any of them ending '+veto' runs behind the "
+                           "frontier explorer's safety veto (results/explorer+veto)")
     cmp_.add_argument("--maps", type=arguments.names, default=["map2"], help="e.g. map2,real/tb3_sandbox,PATH.yaml")
     cmp_.add_argument("--episodes", type=arguments.positive_int, default=50,
                       help="the first N starts of each map's start set (default 50)")

@@ -285,6 +285,17 @@ class FrontierPolicy(Policy):
 
     # --- safety --------------------------------------------------------------------------
 
+    def veto(self, wanted: int, obs, pose, toward: int) -> int:
+        """The safety veto alone, for another policy's action (`evaluate.vetoed`): adds the
+        scan to the grid, then `wanted` if it is safe, else the safest action (`_safe`);
+        `toward` (LEFT or RIGHT) is the turn to try first when a drive is vetoed."""
+        self.grid.update(pose, obs)
+        self.toward = toward
+        action = self._safe(wanted, obs, pose)
+        self.turning = action if action != FORWARD else None
+        self.last_action = action
+        return action
+
     def _safe(self, wanted: int, obs, pose) -> int:
         """`wanted` if the robot can go on clear of every wall point after it for the next
         steps (see `_clear_run`), else the action that can go on clear the longest."""

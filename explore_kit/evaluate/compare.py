@@ -3,7 +3,9 @@
 A policy is a baseline name (random, spin, reflex, wall, frontier), a saved Q-network or learned
 explorer (.pt), or a folder of training runs, which stands for the best policies of its runs
 grouped by reward (`results` -> "curiosity" over its seeds and "extrinsic" over its seeds;
-`results/explorer` -> "explorer" over its seeds).
+`results/explorer` -> "explorer" over its seeds). Any of them ending in "+veto"
+(`results/explorer+veto`, `reflex+veto`) runs behind the frontier explorer's safety veto
+(`evaluate.vetoed`).
 
 For each map and policy the report gives the mean explored area [m²] with a 95 % interval.
 For a group of runs the interval resamples both the training seeds and the start poses
@@ -26,7 +28,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +40,7 @@ from explore_kit.evaluate.intervals import (MIN_PAIRED_SAMPLES, decided, holm_ad
                                             stratified_bootstrap_ci, too_few, two_way_difference_test,
                                             two_way_mean_ci, two_way_probability_of_improvement)
 from explore_kit.evaluate.protocol import run_on_starts
+from explore_kit.evaluate.vetoed import VETO_SUFFIX, VetoedPolicy
 from explore_kit.learn.policies import load_any_policy
 from explore_kit.learn.runtime import set_torch_for_small_nets
 from explore_kit.store.logs import format_row
@@ -59,6 +62,8 @@ class PolicySpec:
     """Baseline name, or None for a learned policy."""
     files: tuple[str, ...] = ()
     """The .pt files of a learned policy, one per training seed."""
+    vetoed: bool = False
+    """Run behind the frontier explorer's safety veto (`evaluate.vetoed`; a word ending '+veto')."""
 
     @property
     def learned(self) -> bool:
@@ -97,6 +102,10 @@ def expand_policies(specs, config: EnvConfig | None = None, file_name: str = "be
     config = config if config is not None else EnvConfig()
     out: list[PolicySpec] = []
     for spec in specs:
+        if spec.endswith(VETO_SUFFIX) and spec != VETO_SUFFIX:  # the same policies, vetoed
+            out += [replace(p, label=p.label + VETO_SUFFIX, vetoed=True)
+                    for p in expand_policies([spec[:-len(VETO_SUFFIX)]], config, file_name, suffix)]
+            continue
         path = Path(spec)
         if spec in BASELINES:
             out.append(PolicySpec(spec, baseline=spec))
@@ -119,7 +128,8 @@ def expand_policies(specs, config: EnvConfig | None = None, file_name: str = "be
                 out.append(PolicySpec(reward + suffix, files=tuple(files)))
         else:
             raise ValueError(f"Unknown policy {spec!r}: use {', '.join(BASELINES)}, a .pt file "
-                             f"or a folder of training runs.")
+                             f"or a folder of training runs (any of them with '{VETO_SUFFIX}' "
+                             f"after it).")
     labels = [p.label for p in out]
     if len(set(labels)) != len(labels):
         raise ValueError(f"Two policies have the same name in {labels}: give each only once.")
@@ -147,8 +157,10 @@ def expand_maps(words) -> list[str]:
 
 def _make_policy(spec: PolicySpec, file_index: int, config: EnvConfig):
     if spec.baseline is not None:
-        return make_baseline(spec.baseline, config)
-    return load_any_policy(spec.files[file_index], config, name=spec.label)
+        policy = make_baseline(spec.baseline, config)
+    else:
+        policy = load_any_policy(spec.files[file_index], config, name=spec.label)
+    return VetoedPolicy(policy, config) if spec.vetoed else policy
 
 
 def _run_chunk(task):

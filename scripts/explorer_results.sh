@@ -30,5 +30,8 @@ run() {  # run one kit command, timed, and note it in the manifest
 run compare --policies random,spin,reflex,wall,frontier,"$OUT",results --maps map2,real/tb3_sandbox,real/depot --episodes 50 --out "$OUT"
 run compare --policies random,spin,reflex,wall,frontier,"$OUT" --maps maps/heldout --episodes 10 --out "$OUT/heldout"
 run compare --policies reflex,frontier,"$OUT" --maps map2,real/tb3_sandbox,real/depot --episodes 50 --sim twin --out "$OUT/twin"
+# The explorer and the reflex behind the frontier explorer's safety veto (evaluate/vetoed.py)
+run compare --policies reflex,reflex+veto,frontier,"$OUT","$OUT"+veto --maps map2,real/tb3_sandbox,real/depot --episodes 50 --out "$OUT/vetoed"
+run compare --policies reflex,reflex+veto,frontier,"$OUT","$OUT"+veto --maps maps/heldout --episodes 10 --out "$OUT/vetoed/heldout"
 echo ']}' >> "$manifest.tmp"
 mv "$manifest.tmp" "$manifest"

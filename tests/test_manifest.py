@@ -39,3 +39,12 @@ def test_another_package_version_is_a_difference(tmp_path):
 
 def test_no_manifest_no_difference(tmp_path):
     assert versions_differ(tmp_path) == {}
+
+
+def test_the_command_is_written_as_explore_kit_however_the_cli_was_started(monkeypatch):
+    from explore_kit.store.manifest import invocation_command
+    for argv0 in ("/venv/bin/explore-kit", "/clone/explore_kit/cli.py"):
+        monkeypatch.setattr("sys.argv", [argv0, "study", "--out", "runs/s"])
+        assert invocation_command() == "explore-kit study --out runs/s"
+    monkeypatch.setattr("sys.argv", ["scripts/over_maps.py", "a.json"])
+    assert invocation_command() == "scripts/over_maps.py a.json"

@@ -90,6 +90,8 @@ def git_commit() -> tuple[str | None, bool]:
 
 
 def invocation_command() -> str:
-    """This process's command line, as the user typed it ("explore-kit study --out ...")."""
-    return ("explore-kit " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "explore-kit"
-            else " ".join(sys.argv))
+    """This process's command line, as the user typed it ("explore-kit study --out ..."); the
+    CLI run as `python -m explore_kit.cli` is written as explore-kit too (the same command)."""
+    script = Path(sys.argv[0])
+    cli = script.name == "explore-kit" or (script.name == "cli.py" and script.parent.name == "explore_kit")
+    return "explore-kit " + " ".join(sys.argv[1:]) if cli else " ".join(sys.argv)

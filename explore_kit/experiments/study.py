@@ -136,8 +136,9 @@ def study_config() -> TrainConfig:
     first 20 of each map's 50 fixed starts, so that 60 runs and a sweep fit a 2-core machine.
     `episodes` (20,000) is only an upper bound: every episode takes at least one step. In the
     reference run (epsilon over 300 episodes) the greedy policy's mean Map-1 validation area
-    at episode 200 was 20.5 m² (extrinsic) and 19.7 m² (curiosity), against 20.2 and 23.6 at
-    episode 1,000 (ten seeds), so the short study can understate a reward that learns slowly.
+    at episode 200 was 19.9 m² (extrinsic) and 18.3 m² (curiosity), against 18.8 and 22.6 at
+    episode 1,000 (ten seeds, results/*_seed*/validation.csv), so the short study can
+    understate a reward that learns slowly.
     `--preset paper` trains the paper's 1,000 episodes."""
     base = paper()
     return replace(base, episodes=STUDY_EPISODES, total_steps=STUDY_STEPS,

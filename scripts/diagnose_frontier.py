@@ -26,7 +26,9 @@ narrow_office 8.0 -> 23.2 m2, long_corridor 19.0 -> 30.9, dead_ends 62.9 -> 69.6
 50.5 -> 53.4, and Map-2 36.8 -> 37.9 (but 2 collisions against 0); it is now the kit's
 (frontier.plan_to_frontier), so "base" below is the fixed explorer and the variants are
 further candidates on top of it. results/frontier_generated.md measures the fix on generated
-held-out maps.
+held-out maps. A second fix (9e7d9a3) plans through doors the body fits through only straight
+when nothing else can be reached (`squeeze`; `Instrumented._replan` follows it);
+results/frontier_layouts.md holds this script's table with both fixes.
 
 Prints a table (mean explored m2 [min, max], collisions, and the stop reasons) per layout,
 policy and variant; --json writes the rows.
@@ -239,26 +241,35 @@ class Instrumented(FrontierPolicy):
             self.stats["ban_stalled" if self.stalled > self.patience else "ban_reached"] += 1
         return due
 
-    def _plan_frontier(self, centre):
+    def _plan_frontier(self, centre, squeeze=False):
         return F.plan_to_frontier(self.grid, centre, self.plan_fp, penalty=self.penalty,
                                   min_cluster=self.min_cluster, goal_room_m=self.goal_room_m,
-                                  banned=self.banned)
+                                  banned=self.banned, squeeze=squeeze)
+
+    def _plan_exploring(self, centre, squeeze):
+        """FrontierPolicy._plan_exploring with this policy's knobs and counters."""
+        plan = None
+        if self.look is not None and self._still_frontier() and not self._given_up():
+            plan = F.plan_to_point(self.grid, centre, self.goal, self.plan_fp, penalty=self.penalty,
+                                   squeeze=squeeze)
+            if plan is None:
+                self.stats["point_plan_failed"] += 1
+        return plan or self._plan_frontier(centre, squeeze)
 
     def _replan(self, centre):
         self.since_plan, self.turning = 0, None
-        old_goal, plan = self.goal, None
+        old_goal = self.goal
         self.stats["replans"] += 1
-        if self.look is not None and self._still_frontier() and not self._given_up():
-            plan = F.plan_to_point(self.grid, centre, self.goal, self.plan_fp, penalty=self.penalty)
-            if plan is None:
-                self.stats["point_plan_failed"] += 1
+        # As the kit's explorer: paths with room for the whole body first, then squeezing.
+        plan = self._plan_exploring(centre, squeeze=False)
         if plan is None:
-            plan = self._plan_frontier(centre)
-            if plan is None and self.unban and self.banned:
-                # candidate: forget given-up goals once nothing else is left
-                self.stats["unbans"] += 1
-                self.banned = []
-                plan = self._plan_frontier(centre)
+            plan = self._plan_exploring(centre, squeeze=True)
+            self.stats["squeezed_plans"] += plan is not None
+        if plan is None and self.unban and self.banned:
+            # candidate: forget given-up goals once nothing else is left
+            self.stats["unbans"] += 1
+            self.banned = []
+            plan = self._plan_frontier(centre) or self._plan_frontier(centre, squeeze=True)
         exploring = plan is not None
         if not exploring:
             self.stats["frontier_plan_failed"] += 1
@@ -289,7 +300,7 @@ class Instrumented(FrontierPolicy):
         if not front.any():
             return "none_left"
         start = tuple(int(v) for v in g.cell_of(*centre))
-        cost, room = F.path_costs(g, start, self.plan_fp, 0.04, self.penalty)
+        cost, room = F.path_costs(g, start, self.plan_fp, 0.04, self.penalty, squeeze=True)
         # cells reachable by the planner
         free_cost = np.where(np.isfinite(cost), cost, np.inf)
         reach = self._reachable(free_cost, start)

@@ -322,8 +322,8 @@ def test_a_door_the_body_fits_through_only_straight_is_planned_through_only_with
     cells = [tuple(int(v) for v in grid.cell_of(px, py)) for px, py in plan.path_m]
     assert min(room[c] for c in cells) >= fp.half_width_m + 0.04 - 1e-6
     assert min(room[c] for c in cells) < fp.body_radius_m + 0.04  # it did squeeze
-    # A door as wide as the whole circle needs is planned through without squeezing, and
-    # squeezing costs more than going round: the squeezed plan is never the cheaper one.
+    # A door as wide as the whole circle needs is planned through without squeezing; letting
+    # the path squeeze too only adds cells, so its plan costs no more.
     wide, start = door_grid(9)
     plain, squeezed = plan_to_frontier(wide, start, fp), plan_to_frontier(wide, start, fp, squeeze=True)
     assert plain is not None and squeezed.cost_m <= plain.cost_m + 1e-9

@@ -46,7 +46,8 @@ RESULTS_FILES = (
     "baselines/*", "test_map2.rrd",   # 06 (and 00 in full mode)
     "sim_to_sim.md", "worlds_agree.md", "worlds_agree.json", "twin_floor.json",   # 01
     "study/study.json", "study/study_iqm.png",   # 07
-    "explorer/compare.json", "explorer/seed0/train.csv", "explorer/seed0/validation.csv",   # 08
+    "explorer/compare.json", "explorer/vetoed/compare.json",   # 08
+    "explorer/seed0/train.csv", "explorer/seed0/validation.csv",   # 08
 )
 """The files of results/ the notebooks read, as globs relative to results/: measured by running
 every student and instructor notebook in quick and in full mode against a whole copy of results/

@@ -316,8 +316,8 @@ def _sweep(out, arms, config, sweep_seeds, sweep_values, jobs, overwrite, execut
     run_tasks(tasks, _run_task, executor=executor, address=address, jobs=jobs)
     rows = []
     for arm, value, seed in plan:
-        score, checks = validation_score(sweep_dir(out, arm, value, seed), config)
         folder = sweep_dir(out, arm, value, seed)
+        score, checks = validation_score(folder, config)
         rows.append({"arm": arm, "field": ARMS[arm].scale_field, "value": value, "seed": seed,
                      "validation_explored_m2": score, "checks": checks,
                      "env_steps": trained_env_steps(folder)})

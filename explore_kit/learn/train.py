@@ -15,6 +15,8 @@ names them, so a notebook reaches all of training through `train.`.
 
 from __future__ import annotations
 
+import itertools
+
 from explore_kit.config import TrainConfig, paper
 from explore_kit.learn.agent import DDQNAgent, epsilon_at, epsilon_at_step
 from explore_kit.learn.episode import episode_row, make_env, run_episode
@@ -90,18 +92,11 @@ def train(config: TrainConfig | None = None, map="map1", reward: str = "extrinsi
 
 
 def _actor(run: Run):
-    """`act(obs)` for the run's next episode: epsilon-greedy with the run's RNG, epsilon the
-    episode's, or with AgentConfig.epsilon_decay_steps that of each step's env step."""
-    if run.config.agent.epsilon_decay_steps is None:
-        epsilon = run.epsilon
-        return lambda obs: run.agent.act(obs, epsilon, run.rng)
-    step = [0]
-
-    def act(obs):
-        epsilon = run.epsilon_at(step[0])
-        step[0] += 1
-        return run.agent.act(obs, epsilon, run.rng)
-    return act
+    """`act(obs)` for the run's next episode: epsilon-greedy with the run's RNG, epsilon that of
+    each step (`Run.epsilon_at`: the episode's, or with AgentConfig.epsilon_decay_steps the
+    run's env step's)."""
+    step = itertools.count()  # the episode's steps, from 0
+    return lambda obs: run.agent.act(obs, run.epsilon_at(next(step)), run.rng)
 
 
 def _train_episodes(run: Run, recorder, record_every, progress, name) -> list[dict]:

@@ -91,8 +91,7 @@ class Member:
     def act(self) -> int:
         """Epsilon-greedy, per run: rng.random(), then rng.integers or the greedy action;
         epsilon the episode's, or that of this env step (`Run.epsilon_at`, as train's)."""
-        epsilon = (self.epsilon if self.config.agent.epsilon_decay_steps is None
-                   else self.run.epsilon_at(self.step))
+        epsilon = self.run.epsilon_at(self.step)
         self.step += 1
         return self.run.agent.act(self.obs, epsilon, self.run.rng)
 
